@@ -10,6 +10,7 @@ use crate::bus::{BusMaster, Clock, StartupError};
 use crate::gait::Gait;
 use crate::io::{JumpOperator, PeriodInput};
 use crate::model::Params;
+use crate::telemetry::TelemetryRecord;
 use crate::{Firmware, FirmwareConfig};
 use core::cell::Cell;
 use embedded_hal::digital::OutputPin;
@@ -123,6 +124,8 @@ pub fn product_firmware() -> Firmware {
 }
 
 /// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, telemetry.
+/// Out of line: its readings, output and record then share one frame below the loop's.
+#[inline(never)]
 pub fn period<U, D, C, B>(
     bus: &mut BusMaster<U, D, C>,
     fw: &mut Firmware,
@@ -134,20 +137,42 @@ pub fn period<U, D, C, B>(
     C: Clock,
     B: Board,
 {
-    let time_us = bus.transport().now_us();
-    let report = bus.read_feedback();
+    let input = read_input(bus, fw, operator);
     board.timing_pin(true);
-    let input = PeriodInput {
-        time_us,
-        servos: report.servo_readings(),
-        command: operator.command(fw.phase()),
-    };
     let out = fw.period(&input);
     let wheel = out.actuator.wheel_commands();
     board.timing_pin(false);
     // A failed write latches a bus fault inside the master (torque off from then on).
     let _ = bus.write_commands(&wheel);
-    board.telemetry(&out.telemetry.to_bytes());
+    send_telemetry(board, &out.telemetry);
+}
+
+/// The READs of a period as the firmware's input. Out of line, as is [`send_telemetry`]: the
+/// bus report and the encoded record then do not share the frame that is live during
+/// `Firmware::period`, on the ATmega128's deepest stack path.
+#[inline(never)]
+fn read_input<U, D, C>(
+    bus: &mut BusMaster<U, D, C>,
+    fw: &Firmware,
+    operator: &mut JumpOperator,
+) -> PeriodInput
+where
+    U: Read + Write + ReadReady,
+    D: OutputPin,
+    C: Clock,
+{
+    let time_us = bus.transport().now_us();
+    let report = bus.read_feedback();
+    PeriodInput {
+        time_us,
+        servos: report.servo_readings(),
+        command: operator.command(fw.phase()),
+    }
+}
+
+#[inline(never)]
+fn send_telemetry<B: Board>(board: &mut B, record: &TelemetryRecord) {
+    board.telemetry(&record.to_bytes());
 }
 
 #[cfg(test)]

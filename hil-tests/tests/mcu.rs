@@ -209,7 +209,9 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         stdout.contains("compute cycles: periods"),
         "cycle figures printed"
     );
-    // The stack must stay out of .data/.bss (tools/simavr/atmega128.h): below 0 it corrupts them.
+    // The stack must stay out of .data/.bss (tools/simavr/atmega128.h): below 0 it corrupts
+    // them, and below 256 B (the `scripts/cycles` limit) a deeper path or a larger frame would.
+    // The driver's `peak path` line names the call sites (avr-addr2line -f -e IMAGE ADDR).
     let margin: i64 = stdout
         .lines()
         .find_map(|l| {
@@ -222,13 +224,10 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         })
         .expect("the driver prints the stack peak and its margin");
     assert!(
-        margin > 0,
-        "atmega128: the stack ran {} B into static RAM",
-        -margin
+        margin >= 256,
+        "atmega128: stack margin {margin} B over the periods run (below 0 it ran into static \
+         RAM; 256 B are required)\n{stdout}"
     );
-    if margin < 256 {
-        eprintln!("atmega128: WARNING stack margin only {margin} B over the periods run");
-    }
     // Lockstep: the same bytes at the same emulated times, whatever the host did meanwhile.
     let (mcu2, tele2, _) = avr_run(&driver, &elf, &out.join("b"));
     assert!(

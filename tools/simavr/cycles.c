@@ -46,7 +46,8 @@ int main(int argc, char **argv) {
     int pin = getenv("TIMING_PIN") ? atoi(getenv("TIMING_PIN")) : 5;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), pin), on_pin, avr);
     avr_cycle_count_t limit = ATMEGA128_HZ * 600; /* ten emulated minutes at most */
-    struct stack_track st = {0xFFFF, 0, 0};
+    struct stack_track st = {0};
+    st.min_sp = 0xFFFF;
     unsigned long restarts = 0;
     while (count < wanted && avr->cycle < limit) {
         int state = stack_step(avr, &st);
@@ -73,6 +74,7 @@ int main(int argc, char **argv) {
            avr->ramend - st.min_sp, st.min_sp, static_end - 0x100,
            static_end - 0x100 + avr->ramend - st.min_sp, avr->ramend - 0xFF,
            (long)st.min_sp - static_end, restarts);
+    print_peak_path(avr, &st, stdout);
     printf("periods %lu min %llu median %llu max %llu\n", count, (unsigned long long)samples[0],
            (unsigned long long)samples[count / 2], (unsigned long long)samples[count - 1]);
     return 0;

@@ -271,7 +271,8 @@ int main(int argc, char **argv) {
 
     avr_cycle_count_t limit = (avr_cycle_count_t)(max_seconds * F_CPU);
     int state = cpu_Running;
-    struct stack_track st = {0xFFFF, 0, 0};
+    struct stack_track st = {0};
+    st.min_sp = 0xFFFF;
     while (!done && avr->cycle < limit) {
         state = stack_step(avr, &st);
         if (state == cpu_Done || state == cpu_Crashed)
@@ -279,9 +280,10 @@ int main(int argc, char **argv) {
     }
     /* Static RAM from 0x100 (ATmega128 datasheet, data memory map), stack down from RAMEND. */
     long static_end = 0x100 + fw.datasize + fw.bsssize;
-    printf("stack peak %u bytes at pc 0x%x, static RAM %ld bytes, margin %ld\n",
+    printf("stack peak %u bytes at 0x%x, static RAM %ld bytes, margin %ld\n",
            avr->ramend - st.min_sp, st.peak_pc, static_end - 0x100,
            (long)st.min_sp - static_end);
+    print_peak_path(avr, &st, stdout);
     fclose(to_serve); /* serve writes the summary on `end` or end of input */
     int status = 0;
     waitpid(serve, &status, 0);

@@ -68,9 +68,6 @@ static void add(const uint32_t *pcs, int n, unsigned long long cycles) {
 }
 
 
-static int is_call(uint16_t op) {
-    return (op & 0xFE0E) == 0x940E || (op & 0xF000) == 0xD000 || op == 0x9509 || op == 0x9519;
-}
 
 static uint16_t sp(avr_t *avr) { return avr->data[R_SPL] | avr->data[R_SPH] << 8; }
 
@@ -129,7 +126,7 @@ int main(int argc, char **argv) {
                 stack[depth++] = (struct frame){pc, sp(avr)};
             else
                 overflow = 1;
-        } else if (op == 0x9508 || op == 0x9518) {
+        } else if (is_return(op)) {
             while (depth && stack[depth - 1].sp_after < sp(avr))
                 depth--;
         }

@@ -73,6 +73,7 @@ where
     /// `None` and counted. A servo without valid feedback for
     /// [`silent_periods`](super::PeriodConfig::silent_periods) periods latches
     /// [`BusFault::ServoSilent`] and all torque is switched off.
+    #[inline(never)] // its packet temporaries stay out of the caller's frame
     pub fn read_feedback(&mut self) -> BusReport {
         let timing = self.config.period.timing;
         let start = self.bus.now_us();
@@ -103,6 +104,7 @@ where
     /// available torque, \[UM\] §3-4-3) in one SYNC_WRITE, in the order of
     /// [`BusConfig::ids`]; values are masked to 11 bits. While a fault is latched, sends the
     /// torque-off broadcast again instead (a broadcast is never acknowledged).
+    #[inline(never)]
     pub fn write_commands(
         &mut self,
         moving_speed: &[u16; SERVO_COUNT],

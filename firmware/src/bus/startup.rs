@@ -110,6 +110,7 @@ where
     /// failed in a way a noisy line can cause (up to
     /// [`attempts`](super::StartupConfig::attempts) times). On `Err` the robot must not
     /// start: the error names the servo and what is wrong.
+    #[inline(never)] // its temporaries leave the frame of the loop that follows it
     pub fn start(&mut self) -> StartResult<StartupReport, U::Error> {
         let t0 = self.bus.now_us();
         let attempts = self.config.startup.attempts.max(1);

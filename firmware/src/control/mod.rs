@@ -156,6 +156,9 @@ impl<S: Scalar> PhaseDynamics<S> {
 
     /// [`Self::shape_acceleration`] for several torque vectors, each matrix factored once
     /// (the law predicts the motion for the command and for the servos' present torque).
+    /// Out of line: its matrix copies and factors stay out of the law's frame, which is on
+    /// the ATmega128's deepest stack path.
+    #[inline(never)]
     pub fn shape_accelerations<const N: usize>(
         &self,
         torques: [&[S; 3]; N],

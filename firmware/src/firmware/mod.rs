@@ -705,7 +705,9 @@ impl Firmware {
         core::array::from_fn(|j| u[j] + (self.actuator_torque[j] - u[j]) * lag)
     }
 
-    /// Reference, gains and support of the current phase at the gait clock.
+    /// Reference, gains and support of the current phase at the gait clock (out of line: its
+    /// two gait evaluations stay out of the law's frame).
+    #[inline(never)]
     fn reference(&self, phase: Phase, now_us: u32) -> (Reference<f32>, Gains<f32>, Support) {
         let t = self.supervisor.gait_time(now_us);
         let period = self.config.period;
