@@ -332,18 +332,26 @@ impl Sensing {
                 next.rate[j] = rate;
                 continue;
             }
-            let inv_n = 1.0 / n as f32;
+            // One or two servos per joint: no divide for those (~480 cycles on the ATmega128).
+            let inv_n = match n {
+                1 => 1.0,
+                2 => 0.5,
+                _ => 1.0 / n as f32,
+            };
             let theta = angle_sum * inv_n;
             let reg = rate_sum * inv_n;
             // Each servo saturates in its own frame; the joint register is trusted only if
             // none of its servos is saturated.
             let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;
+            // The mean rate over the period (Δθ/dt), when the previous sample measured j.
+            let mean = match &self.prev {
+                Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) / dt),
+                _ => None,
+            };
             let (rate, from_pos, inconsistent) =
-                self.fuse(j, theta, reg, saturated, sat_rate, dt, accel[j]);
-            if let Some(p) = &self.prev {
-                if p.measured[j] && dt > 0.0 {
-                    sample.mean_rate[j] = (theta - p.theta[j]) / dt;
-                }
+                self.fuse(j, theta, reg, mean, saturated, sat_rate, dt, accel[j]);
+            if let Some(m) = mean {
+                sample.mean_rate[j] = m;
             }
             if saturated {
                 warnings |= SensingWarnings::SPEED_SATURATED;
@@ -378,7 +386,8 @@ impl Sensing {
         }
     }
 
-    /// The rate of joint `j`: (estimate, from the position difference, register rejected).
+    /// The rate of joint `j` from its angle `theta`, register rate `reg` and mean rate
+    /// `mean` over the period: (estimate, from the position difference, register rejected).
     /// A position-difference estimate advances the mean rate by dt/2 with the predicted
     /// acceleration; the firmware refines it with the acceleration at the period's end
     /// ([`refine_rate`]).
@@ -388,6 +397,7 @@ impl Sensing {
         j: usize,
         theta: f32,
         reg: f32,
+        mean: Option<f32>,
         saturated: bool,
         sat_rate: f32,
         dt: f32,
@@ -409,8 +419,8 @@ impl Sensing {
                 -sat_rate
             }
         };
-        let prev = match &self.prev {
-            Some(p) if p.measured[j] && dt > 0.0 => p,
+        let (prev, mean) = match (&self.prev, mean) {
+            (Some(p), Some(mean)) => (p, mean),
             _ => {
                 // First sample: only the register (or the seed's rate when saturated).
                 let w = match (&self.first_rate_hint, saturated) {
@@ -421,7 +431,6 @@ impl Sensing {
             }
         };
         let delta = theta - prev.theta[j];
-        let mean = delta / dt;
         // The mean rate over the period is the rate at its middle: advance it by dt/2.
         let from_position = mean + 0.5 * accel * dt;
         match self.config.rate_source {
