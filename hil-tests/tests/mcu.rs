@@ -60,9 +60,18 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
-/// The host build's byte-level jump, the reference, with the chip's compute time between
-/// the READs and the SYNC_WRITE (the jump is sensitive to that latency).
-fn host_jump(out: &Path, compute_us: u32) -> serde_json::Value {
+/// The host build's byte-level jump, the reference, with the chip's compute time of each
+/// period (µs) between the READs and the SYNC_WRITE: the jump is sensitive to that latency
+/// (the servos refresh their registers every 1 ms), and a chip's takeoff periods take several
+/// times its median.
+fn host_jump(out: &Path, compute_us: &[u32]) -> serde_json::Value {
+    std::fs::create_dir_all(out).expect("the host run's directory");
+    let trace = out.join("compute_us.txt");
+    let text: String = compute_us
+        .iter()
+        .map(|us| format!("{}\n", us.min(&8_000)))
+        .collect();
+    std::fs::write(&trace, text).expect("the compute trace");
     let st = Command::new(brail())
         .args([
             "jump",
@@ -72,8 +81,8 @@ fn host_jump(out: &Path, compute_us: u32) -> serde_json::Value {
             "--out",
         ])
         .arg(out)
-        .arg("--compute-us")
-        .arg(compute_us.min(8_000).to_string())
+        .arg("--compute-trace")
+        .arg(&trace)
         .output()
         .expect("brail jump runs");
     assert!(
@@ -241,7 +250,8 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         .map(|l| l.parse().expect("a count"))
         .collect();
     // 16 cycles per µs at 16 MHz.
-    let host = host_jump(&out.join("host"), spread(cycles).1 / 16);
+    let per_period: Vec<u32> = cycles.iter().map(|c| (c + 8) / 16).collect();
+    let host = host_jump(&out.join("host"), &per_period);
     judge("atmega128", &mcu, &host, &recs);
 }
 
@@ -421,6 +431,7 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
         run.instructions.len()
     );
     // -icount shift=0: one instruction per ns of virtual time.
-    let host = host_jump(&out.join("host"), med / 1000);
+    let per_period: Vec<u32> = run.instructions.iter().map(|n| (n + 500) / 1000).collect();
+    let host = host_jump(&out.join("host"), &per_period);
     judge("cortex-m3", &run.summary, &host, &recs);
 }

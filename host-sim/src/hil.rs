@@ -40,6 +40,8 @@ pub struct HilConfig {
     pub bus: BusConfig,
     /// Simulated controller computation between the reads and the SYNC_WRITE, µs.
     pub compute_us: u64,
+    /// Per-period computation times, µs (period k takes entry k; `compute_us` after them).
+    pub compute_trace_us: Vec<u64>,
     pub period_us: u64,
     /// Simulated jump time, s.
     pub duration_s: f64,
@@ -58,6 +60,7 @@ impl Default for HilConfig {
             faults: LinkFaults::default(),
             bus: BusConfig::default(),
             compute_us: 0,
+            compute_trace_us: Vec::new(),
             period_us: 10_000,
             duration_s: crate::jump::RunOptions::default().duration,
             trace_every: 10,
@@ -480,9 +483,14 @@ pub fn run(
         if report.feedback.iter().any(|f| f.is_none()) {
             missing += 1;
         }
-        if config.compute_us > 0 {
+        let compute_us = config
+            .compute_trace_us
+            .get(k as usize)
+            .copied()
+            .unwrap_or(config.compute_us);
+        if compute_us > 0 {
             let now = bus.borrow().now();
-            bus.borrow_mut().advance_to(now + config.compute_us * 1000);
+            bus.borrow_mut().advance_to(now + compute_us * 1000);
         }
         let cmd = {
             let p = physics.borrow();

@@ -46,6 +46,34 @@ pub struct BusArgs {
     /// Simulated controller computation time between the reads and the SYNC_WRITE, µs.
     #[arg(long, default_value_t = 0)]
     pub compute_us: u64,
+    /// Per-period computation times, µs, one per line: period k (the firmware's telemetry
+    /// sequence k) takes line k, later periods `--compute-us`. For comparing with a chip whose
+    /// compute time was measured period by period (hil-tests/tests/mcu.rs).
+    #[arg(long, value_name = "FILE")]
+    pub compute_trace: Option<std::path::PathBuf>,
+}
+
+/// The per-period compute times of `--compute-trace`: one integer (µs, at most 8000) per
+/// non-empty line.
+pub fn read_compute_trace(text: &str) -> Result<Vec<u64>> {
+    let mut v = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let us: u64 = line
+            .parse()
+            .map_err(|_| anyhow::anyhow!("line {}: {line:?} is not a whole number of µs", i + 1))?;
+        if us > 8_000 {
+            bail!("line {}: {us} µs is over 8000 (the period is 10 ms)", i + 1);
+        }
+        v.push(us);
+    }
+    if v.is_empty() {
+        bail!("no compute times in the file");
+    }
+    Ok(v)
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -74,9 +102,19 @@ impl BusArgs {
         if self.compute_us > 8_000 {
             bail!("--compute-us must be at most 8000 (the period is 10 ms)");
         }
+        let compute_trace_us = match &self.compute_trace {
+            None => Vec::new(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("--compute-trace {}", path.display()))?;
+                read_compute_trace(&text)
+                    .with_context(|| format!("--compute-trace {}", path.display()))?
+            }
+        };
         let mut c = HilConfig {
             duration_s,
             compute_us: self.compute_us,
+            compute_trace_us,
             faults: LinkFaults::byte_errors(self.byte_error_rate, self.seed),
             ..Default::default()
         };
@@ -474,4 +512,26 @@ fn read_exactly(port: &mut Port, n: usize) -> Result<Vec<u8>> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod compute_trace_tests {
+    use super::read_compute_trace;
+
+    #[test]
+    fn a_compute_trace_is_one_value_per_line() {
+        assert_eq!(
+            read_compute_trace("68\n\n305\n 70 \n").unwrap(),
+            vec![68, 305, 70]
+        );
+    }
+
+    #[test]
+    fn a_bad_compute_trace_names_the_line() {
+        let e = read_compute_trace("68\n3.5\n").unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+        let e = read_compute_trace("68\n9000\n").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("8000"), "{e}");
+        assert!(read_compute_trace("\n \n").is_err());
+    }
 }
