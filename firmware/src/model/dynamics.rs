@@ -230,15 +230,28 @@ impl<S: Scalar> Model<S> {
     /// `Momentum`, −K5·σ_P / (d1 cos θ1) with σ_P the angular momentum about the toe point
     /// (equal to σ of (16) the instant the toe lifts); with `AnkleVelocity`, D·depth_rate with
     /// D = K5/(K1·d1²), the point form of (7).
-    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN depth must give no force
     pub fn ankle_ground_force(&self, depth: S, depth_rate: S, sigma_toe: S, theta1: S) -> S {
+        let form = self.params.contact.form;
+        self.ankle_ground_force_in(form, depth, depth_rate, sigma_toe, theta1)
+    }
+
+    /// [`Self::ankle_ground_force`] with the damper's form given.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN depth must give no force
+    pub fn ankle_ground_force_in(
+        &self,
+        form: DampingForm,
+        depth: S,
+        depth_rate: S,
+        sigma_toe: S,
+        theta1: S,
+    ) -> S {
         if !(depth > S::ZERO) {
             return S::ZERO;
         }
         let c = &self.params.contact;
         let d1 = self.params.links[0].length;
         let d1_sq = d1 * d1;
-        let damping = match c.form {
+        let damping = match form {
             DampingForm::Momentum => -(c.k5 * sigma_toe) / (d1 * theta1.sin_cos().1),
             DampingForm::AnkleVelocity => c.k5 / (c.k1_ref * d1_sq) * depth_rate,
         };

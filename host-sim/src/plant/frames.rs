@@ -4,7 +4,7 @@
 
 use super::state::Grf;
 use brail_firmware::model::linalg::Ldl4;
-use brail_firmware::model::{Configuration, Model, Vec4};
+use brail_firmware::model::{Configuration, DampingForm, Model, Vec4};
 
 /// Stance at one state: M_s θ̈ = τ_s − V_s − G_s, eq. (9).
 #[derive(Clone, Copy, Debug)]
@@ -69,6 +69,8 @@ pub struct FlightFrame {
     ldl: Option<Ldl4<f64>>,
     /// −V_f plus the generalized force of the ankle contact.
     passive: Vec4<f64>,
+    /// ∂y_ankle/∂θ with the CM held: the generalized force of a unit vertical ankle force.
+    lever: Vec4<f64>,
     /// Vertical ankle–ground force, N.
     pub ankle_force: f64,
     /// Toe and ankle heights above the ground, m.
@@ -77,7 +79,10 @@ pub struct FlightFrame {
 }
 
 impl FlightFrame {
-    pub fn new(model: &Model<f64>, x: &[f64; 12]) -> Self {
+    /// `heel_damping`: the form of the heel contact's damper (the model's own after a toe
+    /// lift with the heel down, the point form after a heel strike from the air; see
+    /// `Plant::heel_from_air`).
+    pub fn new(model: &Model<f64>, x: &[f64; 12], heel_damping: DampingForm) -> Self {
         let theta = [x[0], x[1], x[2], x[3]];
         let theta_dot = [x[4], x[5], x[6], x[7]];
         let cfg = Configuration::new(&theta);
@@ -93,7 +98,13 @@ impl FlightFrame {
         let ankle_rate = x[11] + (0..4).map(|k| lever[k] * theta_dot[k]).sum::<f64>();
         let ankle_force = if ankle_height < 0.0 {
             let sigma_toe = model.pre_impact_momentum(&cfg, &theta_dot, [x[10], x[11]])[0];
-            model.ankle_ground_force(-ankle_height, -ankle_rate, sigma_toe, theta[0])
+            model.ankle_ground_force_in(
+                heel_damping,
+                -ankle_height,
+                -ankle_rate,
+                sigma_toe,
+                theta[0],
+            )
         } else {
             0.0
         };
@@ -103,10 +114,32 @@ impl FlightFrame {
             cm_velocity: [x[10], x[11]],
             ldl: Ldl4::factor(&d.mass),
             passive,
+            lever,
             ankle_force,
             toe_height,
             ankle_height,
         }
+    }
+
+    /// The state `x` (this frame's) after an inelastic heel strike: a vertical impulse P at
+    /// the ankle point, frictionless like the toe's in (15), that stops its downward motion:
+    /// M_f Δθ̇ = lever·P, m Δẏ_CM = P, ẏ_ankle = 0 after. `x` unchanged if the ankle is not
+    /// moving down (or M_f is singular).
+    pub fn heel_impact(&self, model: &Model<f64>, x: &[f64; 12]) -> [f64; 12] {
+        let w = self.theta_dot;
+        let rate = x[11] + (0..4).map(|k| self.lever[k] * w[k]).sum::<f64>();
+        let Some(ldl) = self.ldl.filter(|_| rate < 0.0) else {
+            return *x;
+        };
+        let per_p = ldl.solve(&self.lever);
+        let gain = 1.0 / model.mass + (0..4).map(|k| self.lever[k] * per_p[k]).sum::<f64>();
+        let p = -rate / gain;
+        let mut out = *x;
+        for k in 0..4 {
+            out[4 + k] += per_p[k] * p;
+        }
+        out[11] += p / model.mass;
+        out
     }
 
     pub fn derivative(&self, model: &Model<f64>, u: [f64; 3]) -> [f64; 12] {

@@ -9,7 +9,7 @@ mod state;
 
 pub use state::{Contact, Energy, Grf, PlantState};
 
-use brail_firmware::model::{Configuration, Model, Vec4};
+use brail_firmware::model::{Configuration, DampingForm, Model, Vec4};
 use frames::{FlightFrame, StanceFrame};
 use integrate::{earliest, locate, rk4_from};
 use serde::Serialize;
@@ -88,6 +88,9 @@ pub struct Plant {
     cache: Option<([f64; 8], StanceFrame)>,
     /// The same for flight.
     flight_cache: Option<([f64; 12], FlightFrame)>,
+    /// The heel is on the ground since it struck from the air (not since a toe lift with the
+    /// heel down): its damper is then the point form D·δ̇ (docs/model.md, heel contact).
+    heel_from_air: bool,
 }
 
 impl Plant {
@@ -120,6 +123,7 @@ impl Plant {
             stopped: false,
             cache: None,
             flight_cache: None,
+            heel_from_air: false,
         }
     }
 
@@ -199,10 +203,27 @@ impl Plant {
                 grf: frame.reaction(&self.model, &frame.acceleration(u)),
                 tau1: frame.tau1,
             },
+            (Contact::Flight, _) => StepReport {
+                // The heel's ground force while the toe is up (zero off the ground).
+                grf: Grf {
+                    toe: [0.0; 2],
+                    ankle: [0.0, self.flight_frame().ankle_force],
+                },
+                tau1: 0.0,
+            },
             _ => StepReport {
                 grf: self.state.grf(&self.model, u),
                 tau1: self.contact_torque(),
             },
+        }
+    }
+
+    /// The flight frame of the current state, from the cache when the last step ended there.
+    fn flight_frame(&self) -> FlightFrame {
+        let x = self.state.flight_vector();
+        match &self.flight_cache {
+            Some((cx, frame)) if *cx == x => *frame,
+            _ => FlightFrame::new(&self.model, &x, self.heel_damping()),
         }
     }
 
@@ -291,17 +312,19 @@ impl Plant {
     fn advance_flight(&mut self, h: f64, u: [f64; 3], depth: u8) {
         let (model, tol) = (self.model, self.config.event_tolerance);
         let x = self.state.flight_vector();
-        let f = |x: &[f64; 12]| FlightFrame::new(&model, x).derivative(&model, u);
+        let damping = self.heel_damping();
+        let frame = |x: &[f64; 12]| FlightFrame::new(&model, x, damping);
+        let f = |x: &[f64; 12]| frame(x).derivative(&model, u);
         let start = match self.flight_cache.take() {
             Some((cx, frame)) if cx == x => frame,
-            _ => FlightFrame::new(&model, &x),
+            _ => frame(&x),
         };
         let end = rk4_from(&x, &start.derivative(&model, u), h, f);
-        let end_frame = FlightFrame::new(&model, &end);
-        let toe_height = |x: &[f64; 12]| FlightFrame::new(&model, x).toe_height;
+        let end_frame = frame(&end);
+        let toe_height = |x: &[f64; 12]| frame(x).toe_height;
         // The heel may touch (or leave) the ground while the toe is up.
         let side = if start.ankle_height > 0.0 { 1.0 } else { -1.0 };
-        let heel = |x: &[f64; 12]| side * FlightFrame::new(&model, x).ankle_height;
+        let heel = |x: &[f64; 12]| side * frame(x).ankle_height;
         let found = [
             (end_frame.toe_height <= 0.0)
                 .then(|| locate(&x, &end, h, tol, f, toe_height))
@@ -319,6 +342,13 @@ impl Plant {
                 }
             }
             Some((_, dt, xe)) if dt < h => {
+                // Above the ground before: the heel strikes from the air, inelastically.
+                self.heel_from_air = side > 0.0;
+                let xe = if self.heel_from_air {
+                    frame(&xe).heel_impact(&model, &xe)
+                } else {
+                    xe
+                };
                 self.state.set_flight(&xe, self.state.t + dt);
                 self.advance(h - dt, u, depth - 1);
             }
@@ -329,8 +359,23 @@ impl Plant {
         }
     }
 
+    /// The damper of the heel contact while the toe is up: the model's form after a toe
+    /// lift with the heel down (continuous with τ1 of (7)/(32) at the lift), the point form
+    /// D·δ̇ after a heel strike from the air. With (32) the momentum term −K5 σ_P/(d1 cos θ1)
+    /// does not depend on how fast the heel comes down: at a strike from the air it reverses
+    /// σ_P within a millisecond and throws the foot off again, an elastic bounce of a padded
+    /// heel (docs/model.md).
+    fn heel_damping(&self) -> DampingForm {
+        if self.heel_from_air {
+            DampingForm::AnkleVelocity
+        } else {
+            self.model.params.contact.form
+        }
+    }
+
     fn lift_off(&mut self) {
         let s = self.state;
+        self.heel_from_air = false;
         self.state.contact = Contact::Flight;
         let state = StateRecord {
             t: s.t,

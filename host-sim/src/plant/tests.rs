@@ -179,3 +179,49 @@ fn standing_robot_rests_on_the_heel_spring() {
     let total = last.grf.toe[1] + last.grf.ankle[1];
     assert!((total - model.mass * 9.81).abs() < 1e-6, "{total}");
 }
+
+/// A heel strike from the air with the toe up: the padded heel takes the impact and stays
+/// down (a damped, not an elastic contact), whichever damper form the stance uses. With the
+/// momentum form's term −K5 σ_P/(d1 cos θ1) at the strike the heel was thrown off the ground
+/// again within a few ms (docs/model.md, heel contact).
+#[test]
+fn a_heel_strike_from_the_air_does_not_bounce() {
+    for form in [DampingForm::AnkleVelocity, DampingForm::Momentum] {
+        let mut p = Params::<f64>::table_i();
+        p.contact.form = form;
+        let model = Model::new(&p);
+        let theta = [-0.15, 2.4913, -1.6148, 1.2515];
+        let d1 = p.links[0].length;
+        let r = model.center_of_mass(&Configuration::new(&theta));
+        // Ankle 1 mm above the ground, the CM falling at 0.5 m/s.
+        let toe_height = 0.001 - d1 * theta[0].sin();
+        let s0 = PlantState {
+            t: 0.0,
+            theta,
+            theta_dot: [0.0; 4],
+            contact: Contact::Flight,
+            cm: [0.0, r[1] + toe_height],
+            cm_velocity: [0.0, -0.5],
+        };
+        let mut plant = Plant::from_state(model, PlantConfig::default(), s0);
+        let (mut struck, mut left) = (None, None);
+        for _ in 0..300 {
+            let f = plant.step([0.0; 3]).grf.ankle[1];
+            let s = *plant.state();
+            if s.contact != Contact::Flight {
+                break; // the toe came down
+            }
+            if f > 0.0 && struck.is_none() {
+                struck = Some(s.t);
+            }
+            if f == 0.0 && struck.is_some() && left.is_none() {
+                left = Some(s.t);
+            }
+        }
+        let struck = struck.expect("the heel reaches the ground");
+        assert!(
+            left.is_none(),
+            "{form:?}: the heel struck at {struck:.4} s and left the ground at {left:?}"
+        );
+    }
+}
