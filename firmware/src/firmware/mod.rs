@@ -353,8 +353,13 @@ impl Firmware {
         let mut contact_hint = false;
         match (&self.last, phase_before.torque_on()) {
             (Some(l), true) if detected.is_empty() => {
-                let heel_up = self.observer.mode == ContactMode::HeelUp;
-                if phase_before == Phase::Flight || heel_up {
+                // A contact the observer has not placed yet: a heel strike with the heel up,
+                // the toe's with the heel on the ground and the toe up, either from the air.
+                let watching = matches!(
+                    self.observer.mode,
+                    ContactMode::HeelUp | ContactMode::HeelContact
+                );
+                if phase_before == Phase::Flight || watching {
                     let mut jump = 0.0f32;
                     for j in 0..JOINT_COUNT {
                         let d = omega_b[j] - (l.omega_b[j] + l.accel[j] * dt);

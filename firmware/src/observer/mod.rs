@@ -344,7 +344,16 @@ impl Observer {
                 self.flight_time += input.h;
                 event
             }
-            ContactMode::HeelContact => self.heel_interval(model, &path, 0.0, 1.0),
+            ContactMode::HeelContact => {
+                let event = self.heel_interval(model, &path, 0.0, 1.0);
+                if input.contact_hint && self.mode == ContactMode::HeelContact {
+                    // A joint-velocity jump with the heel down and the toe still up by the
+                    // model: the toe struck (the foot turned to flat faster than predicted).
+                    self.force_touchdown(model, &input.theta1, &input.omega1)
+                } else {
+                    event
+                }
+            }
         };
         self.finish(model, &input.theta1, &input.omega1, end);
         event

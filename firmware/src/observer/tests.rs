@@ -257,6 +257,53 @@ fn a_heel_first_touchdown_stops_the_heel_and_keeps_l_plus_the_vertical_moment() 
     }
 }
 
+/// On the heel with the toe up, a contact hint is the toe striking (the foot came down
+/// faster than the heel-contact model has it): the observer goes into stance with a heel-first
+/// toe touchdown; without the hint it stays on the heel.
+#[test]
+fn a_hint_on_the_heel_is_the_toe_strike() {
+    let m = model();
+    let shape = [2.0276, -0.9337, 0.5272];
+    let theta = [-0.15, shape[0], shape[1], shape[2]];
+    let seed = flight_seed(&m, theta, [0.0; 4], [0.0, -0.3]);
+    let on_heel = || {
+        let mut o = Observer::at_rest(ObserverConfig::default(), &m, &shape);
+        o.seed_flight(&seed);
+        o.flight_time = 1.0;
+        let (_, heel) = o.foot_heights(&m, &shape);
+        o.cm[1] -= heel - 0.0005;
+        o.step(&m, &still(0.01, shape));
+        assert_eq!(
+            o.mode,
+            ContactMode::HeelContact,
+            "the heel is down, the toe up"
+        );
+        o
+    };
+    let mut quiet = on_heel();
+    quiet.step(&m, &still(0.001, shape));
+    assert_eq!(quiet.mode, ContactMode::HeelContact);
+    let mut struck = on_heel();
+    let event = struck.step(
+        &m,
+        &StepInput {
+            contact_hint: true,
+            ..still(0.001, shape)
+        },
+    );
+    assert!(
+        matches!(
+            event,
+            ObserverEvent::ToeTouchdown {
+                heel_first: true,
+                ..
+            }
+        ),
+        "{event:?}"
+    );
+    assert!(struck.mode.is_stance(), "{:?}", struck.mode);
+}
+
 #[test]
 fn the_state_is_clamped_and_never_non_finite() {
     let m = model();
