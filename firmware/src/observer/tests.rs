@@ -218,19 +218,26 @@ fn in_flight_with_a_frozen_shape_the_foot_turns_at_l_over_mf11_and_the_toe_lands
     assert!(o.mode.is_stance());
 }
 
+/// In the air past the liftoff window at foot angle `theta1` (toe up when < 0) and shape
+/// `shape`, the CM falling at `fall` m/s and so low that the heel is `gap` m up.
+fn falling_toe_up(m: &Model<f32>, theta1: f32, shape: [f32; 3], fall: f32, gap: f32) -> Observer {
+    let theta = [theta1, shape[0], shape[1], shape[2]];
+    let seed = flight_seed(m, theta, [0.0; 4], [0.0, -fall]);
+    let mut o = Observer::at_rest(ObserverConfig::default(), m, &shape);
+    o.seed_flight(&seed);
+    o.flight_time = 1.0;
+    let (_, heel) = o.foot_heights(m, &shape);
+    o.cm[1] -= heel - gap;
+    o
+}
+
 #[test]
 fn a_heel_first_touchdown_stops_the_heel_and_keeps_l_plus_the_vertical_moment() {
     let m = model();
     let shape = [2.0276, -0.9337, 0.5272];
-    // Toe up (θ1 < 0), falling at 0.8 m/s, the CM toe-side of the ankle.
+    // Toe up (θ1 < 0), falling at 0.8 m/s, the CM toe-side of the ankle, the heel 2 mm up.
     let theta = [-0.05, shape[0], shape[1], shape[2]];
-    let seed = flight_seed(&m, theta, [0.0; 4], [0.0, -0.8]);
-    let mut o = Observer::at_rest(ObserverConfig::default(), &m, &shape);
-    o.seed_flight(&seed);
-    o.flight_time = 1.0;
-    // Lower the CM so that the heel is 2 mm up.
-    let (_, heel) = o.foot_heights(&m, &shape);
-    o.cm[1] -= heel - 0.002;
+    let mut o = falling_toe_up(&m, theta[0], shape, 0.8, 0.002);
     let event = o.step(&m, &still(0.01, shape));
     assert!(
         matches!(
@@ -264,14 +271,8 @@ fn a_heel_first_touchdown_stops_the_heel_and_keeps_l_plus_the_vertical_moment() 
 fn a_hint_on_the_heel_is_the_toe_strike() {
     let m = model();
     let shape = [2.0276, -0.9337, 0.5272];
-    let theta = [-0.15, shape[0], shape[1], shape[2]];
-    let seed = flight_seed(&m, theta, [0.0; 4], [0.0, -0.3]);
     let on_heel = || {
-        let mut o = Observer::at_rest(ObserverConfig::default(), &m, &shape);
-        o.seed_flight(&seed);
-        o.flight_time = 1.0;
-        let (_, heel) = o.foot_heights(&m, &shape);
-        o.cm[1] -= heel - 0.0005;
+        let mut o = falling_toe_up(&m, -0.15, shape, 0.3, 0.0005);
         o.step(&m, &still(0.01, shape));
         assert_eq!(
             o.mode,
