@@ -425,7 +425,10 @@ impl Firmware {
             takeoff_end: self.gait.takeoff_end,
             touchdown_start: self.gait.touchdown_start,
             toe_down: self.observer.mode.is_stance(),
-            ground_contact: self.observer.mode != ContactMode::Flight,
+            // Still on the toe only because the liftoff has not been seen yet (the observer
+            // tests for it each period after the switch to the flight gait): not a landing.
+            ground_contact: self.observer.mode != ContactMode::Flight
+                && !self.observer.liftoff_pending,
             contact_imminent: self.config.anticipate_touchdown
                 && self.observer.contact_within(&self.model, &theta_b, period),
             heel_down: self.observer.mode == ContactMode::HeelDown,

@@ -346,9 +346,12 @@ impl Observer {
             }
             ContactMode::HeelContact => {
                 let event = self.heel_interval(model, &path, 0.0, 1.0);
-                if input.contact_hint && self.mode == ContactMode::HeelContact {
-                    // A joint-velocity jump with the heel down and the toe still up by the
-                    // model: the toe struck (the foot turned to flat faster than predicted).
+                // A joint-velocity jump with the heel down and the toe still up by the model,
+                // but near the ground (as for a hint in flight): the toe struck, the foot
+                // turned to flat faster than predicted. Farther up it is not the toe (a lost
+                // reading on a noisy bus makes such jumps too).
+                let toe_near = self.foot_heights(model, &input.theta1).0 < self.config.hint_height;
+                if input.contact_hint && self.mode == ContactMode::HeelContact && toe_near {
                     self.force_touchdown(model, &input.theta1, &input.omega1)
                 } else {
                     event

@@ -265,14 +265,15 @@ fn a_heel_first_touchdown_stops_the_heel_and_keeps_l_plus_the_vertical_moment() 
 }
 
 /// On the heel with the toe up, a contact hint is the toe striking (the foot came down
-/// faster than the heel-contact model has it): the observer goes into stance with a heel-first
-/// toe touchdown; without the hint it stays on the heel.
+/// faster than the heel-contact model has it) when the toe is near the ground: the observer
+/// goes into stance with a heel-first toe touchdown. Without the hint, or with the toe well up
+/// (a lost reading on a noisy bus also makes a velocity jump), it stays on the heel.
 #[test]
 fn a_hint_on_the_heel_is_the_toe_strike() {
     let m = model();
     let shape = [2.0276, -0.9337, 0.5272];
-    let on_heel = || {
-        let mut o = falling_toe_up(&m, -0.15, shape, 0.3, 0.0005);
+    let on_heel = |theta1: f32| {
+        let mut o = falling_toe_up(&m, theta1, shape, 0.3, 0.0005);
         o.step(&m, &still(0.01, shape));
         assert_eq!(
             o.mode,
@@ -281,17 +282,27 @@ fn a_hint_on_the_heel_is_the_toe_strike() {
         );
         o
     };
-    let mut quiet = on_heel();
+    let hinted = StepInput {
+        contact_hint: true,
+        ..still(0.001, shape)
+    };
+    // d1 sin θ1 with d1 = 0.12 m (Table I): the toe 7 mm and 24 mm up (a hint counts below
+    // 10 mm, `hint_height`).
+    let (near, far) = (-0.06, -0.2);
+    let mut quiet = on_heel(near);
     quiet.step(&m, &still(0.001, shape));
     assert_eq!(quiet.mode, ContactMode::HeelContact);
-    let mut struck = on_heel();
-    let event = struck.step(
-        &m,
-        &StepInput {
-            contact_hint: true,
-            ..still(0.001, shape)
-        },
+    let mut high = on_heel(far);
+    assert!(high.foot_heights(&m, &shape).0 > high.config.hint_height);
+    high.step(&m, &hinted);
+    assert_eq!(
+        high.mode,
+        ContactMode::HeelContact,
+        "a hint with the toe well up"
     );
+    let mut struck = on_heel(near);
+    assert!(struck.foot_heights(&m, &shape).0 < struck.config.hint_height);
+    let event = struck.step(&m, &hinted);
     assert!(
         matches!(
             event,
