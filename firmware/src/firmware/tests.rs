@@ -299,3 +299,37 @@ proptest! {
         }
     }
 }
+
+/// A liftoff the observer has not seen yet is not a landing: with the robot still on the
+/// ground after the switch to the flight gait (here it never moves), the phase stays Flight
+/// while the observer tests for the liftoff, until the schedule's fallback forces the
+/// touchdown (`touchdown_start` + `touchdown_fallback`).
+#[test]
+fn an_unseen_liftoff_is_not_a_touchdown() {
+    let mut fw = firmware();
+    let regs = registers(POSTURE, 18.0);
+    fw.period(&at(0, regs, Command::StandUp));
+    fw.period(&at(10_000, regs, Command::Jump));
+    assert_eq!(fw.phase(), Phase::Takeoff);
+    let mut t = 20_000;
+    while fw.phase() == Phase::Takeoff && t < 1_000_000 {
+        fw.period(&at(t, regs, Command::None));
+        t += 10_000;
+    }
+    assert_eq!(fw.phase(), Phase::Flight, "faults {:?}", fw.faults());
+    let flight_from = t;
+    let fallback_us = ((fw.gait().touchdown_start - fw.gait().takeoff_end
+        + fw.config.supervisor.touchdown_fallback)
+        * 1e6) as u32;
+    while fw.phase() == Phase::Flight && t < flight_from + 2 * fallback_us {
+        assert!(fw.observer().mode.is_stance() && fw.observer().liftoff_pending);
+        fw.period(&at(t, regs, Command::None));
+        t += 10_000;
+    }
+    assert_eq!(fw.phase(), Phase::Touchdown);
+    assert!(
+        t - flight_from + 20_000 >= fallback_us,
+        "Touchdown after {} µs of flight, the fallback is at {fallback_us} µs",
+        t - flight_from
+    );
+}
