@@ -395,7 +395,7 @@ fn jump_cmd(a: JumpArgs) -> Result<()> {
         }
         ControllerKind::Firmware => {
             let fw = firmware_config(&a)?;
-            let servo_model = sil_servo_model(&a);
+            let servo_model = sil_servo_model(&a)?;
             let start = match scenario.initial.contact {
                 crate::plant::Contact::Flight => scenario.initial,
                 _ => FirmwareController::preamble_start(&scenario.initial),
@@ -518,8 +518,8 @@ fn plant_config(a: &JumpArgs) -> PlantConfig {
 }
 
 /// The SIL's servos for `a`: supply, torque lag, optional back-EMF.
-fn sil_servo_model(a: &JumpArgs) -> ServoModel {
-    ServoModel {
+fn sil_servo_model(a: &JumpArgs) -> Result<ServoModel> {
+    Ok(ServoModel {
         supply_voltage: a.bus.supply_voltage,
         time_constant: a.actuator_lag,
         no_load_speed_per_volt: a
@@ -527,6 +527,7 @@ fn sil_servo_model(a: &JumpArgs) -> ServoModel {
             .then_some(63.7 * std::f64::consts::TAU / 60.0 / 18.0),
         ..Default::default()
     }
+    .with_tick_phases(a.bus.tick_phases_s()?))
 }
 
 fn replay_cmd(a: ReplayArgs) -> Result<()> {
@@ -577,7 +578,7 @@ fn replay_cmd(a: ReplayArgs) -> Result<()> {
         let setup = crate::replay::into_sim::SimSetup {
             model,
             plant: plant_config(&jump),
-            servos: sil_servo_model(&jump),
+            servos: sil_servo_model(&jump)?,
             landing_posture: scenario.gait.touchdown.reference(0.0).theta,
             start: match a.start {
                 StartArg::Feedback => crate::replay::into_sim::Start::Feedback,

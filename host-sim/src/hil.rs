@@ -15,6 +15,7 @@ use crate::link::master::{handles, DePin, MasterPort, SimClock};
 use crate::link::{LinkFaults, LinkStats, Ns, Physics, SimBus};
 use crate::plant::Plant;
 use crate::scenario::Scenario;
+use crate::servo::mounting::TICK_PHASE_S;
 use crate::servo::{ActuatorParams, Rating, Servo, ServoTiming, MOUNTING};
 use brail_firmware::bus::{
     BusConfig, BusMaster, BusReport, StartupError, StartupReport, VoltageRead,
@@ -42,6 +43,8 @@ pub struct HilConfig {
     pub compute_us: u64,
     /// Per-period computation times, µs (period k takes entry k; `compute_us` after them).
     pub compute_trace_us: Vec<u64>,
+    /// Where each servo's 1 ms control tick falls, s (calibration order).
+    pub tick_phase_s: [f64; 6],
     pub period_us: u64,
     /// Simulated jump time, s.
     pub duration_s: f64,
@@ -61,6 +64,7 @@ impl Default for HilConfig {
             bus: BusConfig::default(),
             compute_us: 0,
             compute_trace_us: Vec::new(),
+            tick_phase_s: TICK_PHASE_S,
             period_us: 10_000,
             duration_s: crate::jump::RunOptions::default().duration,
             trace_every: 10,
@@ -359,9 +363,11 @@ impl std::error::Error for HilError {}
 pub fn commissioned_servos(config: &HilConfig) -> Vec<Servo> {
     MOUNTING
         .iter()
-        .map(|m| {
+        .zip(config.tick_phase_s)
+        .map(|(m, phase)| {
             let mut s = Servo::commissioned(m.id, config.baud_register, config.actuator);
             s.timing = config.servo_timing;
+            s.set_tick_phase(phase);
             s
         })
         .collect()

@@ -51,6 +51,23 @@ pub struct BusArgs {
     /// compute time was measured period by period (hil-tests/tests/mcu.rs).
     #[arg(long, value_name = "FILE")]
     pub compute_trace: Option<std::path::PathBuf>,
+    /// Where each servo's 1 ms control tick falls after each millisecond of the master's
+    /// clock, µs, six values in calibration order (default `servo::mounting::TICK_PHASE_S`).
+    #[arg(long, value_name = "US,…", value_delimiter = ',')]
+    pub tick_phases_us: Option<Vec<f64>>,
+}
+
+impl BusArgs {
+    /// `--tick-phases-us` in seconds, or the default phases.
+    pub fn tick_phases_s(&self) -> Result<[f64; 6]> {
+        let Some(us) = &self.tick_phases_us else {
+            return Ok(crate::servo::mounting::TICK_PHASE_S);
+        };
+        if us.len() != 6 || !us.iter().all(|v| (0.0..1000.0).contains(v)) {
+            bail!("--tick-phases-us takes six values in [0, 1000) µs, got {us:?}");
+        }
+        Ok(core::array::from_fn(|k| us[k] * 1e-6))
+    }
 }
 
 /// The per-period compute times of `--compute-trace`: one integer (µs, at most 8000) per
@@ -115,6 +132,7 @@ impl BusArgs {
             duration_s,
             compute_us: self.compute_us,
             compute_trace_us,
+            tick_phase_s: self.tick_phases_s()?,
             faults: LinkFaults::byte_errors(self.byte_error_rate, self.seed),
             ..Default::default()
         };
@@ -351,7 +369,12 @@ pub fn serve_cmd(a: ServeArgs) -> Result<()> {
     } else {
         MOUNTING
             .iter()
-            .map(|m| Servo::commissioned(m.id, choice.register, ActuatorParams::default()))
+            .zip(crate::servo::mounting::TICK_PHASE_S)
+            .map(|(m, phase)| {
+                let mut s = Servo::commissioned(m.id, choice.register, ActuatorParams::default());
+                s.set_tick_phase(phase);
+                s
+            })
             .collect()
     };
     let model = Model::new(&Params::<f64>::table_i());

@@ -76,6 +76,9 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
         &["jump", "--actuator-lag", "-1"],
         &["jump", "--supply-voltage", "0"],
         &["jump", "--period", "0.5"],
+        &["jump", "--tick-phases-us", "1,2,3"],
+        &["jump", "--tick-phases-us", "0,0,0,0,0,1000"],
+        &["jump", "--compute-trace", "/no/such/file"],
         &["no-such-command"],
     ] {
         let out = brail(args);

@@ -315,6 +315,18 @@ impl Servo {
         torque
     }
 
+    /// Places the servo's 1 ms control tick `phase_s` (0 ≤ phase < 1 ms) after the next
+    /// multiple of 1 ms of its own time (`mounting::TICK_PHASE_S`); by default the first
+    /// update refreshes the registers.
+    pub fn set_tick_phase(&mut self, phase_s: f64) {
+        let phase = phase_s.rem_euclid(CONTROL_TICK_S);
+        self.since_tick_s = if phase > 0.0 {
+            CONTROL_TICK_S - phase
+        } else {
+            CONTROL_TICK_S
+        };
+    }
+
     /// Sets the sensed angle and rate without advancing time (a frozen plant).
     pub fn sense(&mut self, angle: f64, rate: f64) {
         self.actuator.angle = angle;

@@ -59,6 +59,15 @@ pub struct Mounting {
 /// in-memory servos of the SIL loop (`sil::servos`) and the emulated ones.
 pub const MOUNT_ERROR_TICKS: [f64; 6] = [0.3, -0.2, -0.35, 0.25, 0.15, -0.4];
 
+/// When each servo's 1 ms control tick (`servo::CONTROL_TICK_S`) falls, s after a multiple of
+/// 1 ms of the master's clock (calibration order). Six servos with their own crystals have an
+/// arbitrary phase against the controller's period, drifting only slowly (100 ppm is 1 ms in
+/// 10 s); the values are arbitrary, spread over the tick, and fixed so that runs repeat.
+/// With one phase for all, the ankle and knee registers were always sampled exactly at the
+/// period's start and the hips' 1 ms later. Shared by the emulated servos and the in-memory
+/// SIL servos (`sil::servos`).
+pub const TICK_PHASE_S: [f64; 6] = [0.17e-3, 0.83e-3, 0.41e-3, 0.62e-3, 0.29e-3, 0.95e-3];
+
 /// The six servos: IDs 1/2 ankle right/left, 3/4 knee, 5/6 hip — derived from the
 /// firmware's calibration table (`brail_firmware::joints::CALIBRATION`), so the emulated
 /// servos and the firmware agree by construction: a servo reads tick `center_ticks` when

@@ -490,3 +490,28 @@ fn mounting_keeps_every_joint_range_of_the_jump_inside_the_pot_range() {
     assert_eq!(mounting_of(4).unwrap().joint, Joint::Knee);
     assert_eq!(mounting_of(6).unwrap().side, Side::Left);
 }
+
+/// The measured registers follow the shaft at the servo's own 1 ms tick: with its tick
+/// 0.4 ms into each millisecond, a move at t = 0 shows in Present Position at the first step
+/// at or after 0.4 ms, and one at 0.45 ms only at 1.4 ms.
+#[test]
+fn the_registers_refresh_at_the_servos_tick_phase() {
+    let dt = 1e-4;
+    let mut s = servo(1);
+    s.set_tick_phase(0.4e-3);
+    s.update(0.0, 0.0, dt);
+    let at_rest = s.u16_at(ct::PRESENT_POSITION);
+    let mut changed_at = Vec::new();
+    let mut last = at_rest;
+    for k in 2..=20 {
+        let angle = if k as f64 * dt >= 0.45e-3 { 0.2 } else { 0.1 };
+        s.update(angle, 0.0, dt);
+        let now = s.u16_at(ct::PRESENT_POSITION);
+        if now != last {
+            changed_at.push(k);
+            last = now;
+        }
+    }
+    // Steps 4 (0.4 ms) and 14 (1.4 ms): the first tick sees 0.1 rad, the next 0.2 rad.
+    assert_eq!(changed_at, vec![4, 14], "refreshed at steps {changed_at:?}");
+}

@@ -162,11 +162,19 @@ impl FirmwareController {
         let s = *plant.state();
         let i = self.steps % self.period_steps;
         let dt = plant.config.dt;
-        let step_of = |t: f64| ((t / dt).round() as usize).min(self.period_steps - 1);
+        // The first plant step at or after `t` within the period (a negative `t`, a sample
+        // in the previous period's last millisecond, wraps round): the emulated servos
+        // refresh at the first step past their tick.
+        let period = self.period_steps as f64 * dt;
+        let step_of = |t: f64| {
+            (((t.rem_euclid(period)) / dt - 1e-6).ceil().max(0.0) as usize)
+                .min(self.period_steps - 1)
+        };
         if i == 0 {
             self.period_start = s;
             self.ran = false;
             self.servos.start_period(s.t);
+            self.servos.sample_unsampled(&s);
             if self.settle_first {
                 self.servos.sample(&s);
                 self.run_period(&s);

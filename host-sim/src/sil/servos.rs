@@ -40,8 +40,9 @@ pub struct ServoModel {
     /// READs and the SYNC_WRITE go over the wire first (docs/bus.md).
     pub command_latency_s: f64,
     /// When each servo's registers are sampled, s after the start of the period (calibration
-    /// order): its READ, rounded down to the servo's 1 ms register refresh
-    /// (`servo::CONTROL_TICK_S`), as the emulated servos answer on the byte-level bus.
+    /// order): its last 1 ms register refresh (`servo::CONTROL_TICK_S`, at the servo's
+    /// `mounting::TICK_PHASE_S`) before its READ is answered, as the emulated servos answer
+    /// on the byte-level bus. Negative: in the previous period's last millisecond.
     pub sample_offsets_s: [f64; SERVO_COUNT],
     /// When the last READ reply is in, s after the start of the period: the firmware's
     /// period runs then.
@@ -61,13 +62,38 @@ impl Default for ServoModel {
             time_constant: 0.004,
             no_load_speed_per_volt: None,
             command_latency_s: crate::hil::command_latency_us(&bus) * 1e-6,
-            sample_offsets_s: reads.map(|r| {
-                let tick = crate::servo::CONTROL_TICK_S;
-                (r * 1e-6 / tick + 1e-9).floor() * tick
-            }),
+            sample_offsets_s: sample_offsets(&bus),
             reads_done_s: reads.iter().cloned().fold(0.0, f64::max) * 1e-6,
         }
     }
+}
+
+impl ServoModel {
+    /// The same servos with their 1 ms ticks at `phase_s` (calibration order).
+    pub fn with_tick_phases(self, phase_s: [f64; SERVO_COUNT]) -> Self {
+        let bus = crate::hil::HilConfig {
+            tick_phase_s: phase_s,
+            ..Default::default()
+        };
+        ServoModel {
+            sample_offsets_s: sample_offsets(&bus),
+            ..self
+        }
+    }
+}
+
+/// Each servo's sample time in a period of the byte-level loop with `bus`'s timing: its last
+/// register refresh before its READ is answered.
+fn sample_offsets(bus: &crate::hil::HilConfig) -> [f64; SERVO_COUNT] {
+    let reads = crate::hil::read_reply_times_us(bus);
+    core::array::from_fn(|k| last_refresh(reads[k] * 1e-6, bus.tick_phase_s[k]))
+}
+
+/// The last register refresh at or before `t` (s after a period's start) of a servo whose
+/// 1 ms tick falls `phase` after each millisecond (the period is a whole number of them).
+fn last_refresh(t: f64, phase: f64) -> f64 {
+    let tick = crate::servo::CONTROL_TICK_S;
+    ((t - phase) / tick + 1e-9).floor() * tick + phase
 }
 
 /// The servos' state.
@@ -113,6 +139,14 @@ impl SimServos {
     /// A period starts at plant time `t`.
     pub fn start_period(&mut self, t: f64) {
         self.period_start = Some(t);
+    }
+
+    /// Samples the servos that have never been sampled (at the first period, a servo whose
+    /// refresh falls before its period's start has no earlier sample).
+    pub fn sample_unsampled(&mut self, state: &PlantState) {
+        for s in self.states.iter_mut().filter(|s| s.is_none()) {
+            *s = Some(*state);
+        }
     }
 
     /// Samples servo `i`'s registers (calibration order) from `state`.
@@ -268,6 +302,26 @@ mod tests {
 
     /// A SYNC_WRITE takes effect `command_latency_s` after the sample it answers, as on the
     /// bus where the six READs and the SYNC_WRITE go over the wire first.
+    /// Each servo's registers are those of its last 1 ms tick before its READ is answered:
+    /// within the millisecond before the reply, on its tick phase (the first servos' ticks
+    /// can fall in the previous period).
+    #[test]
+    fn each_servo_is_sampled_at_its_last_tick_before_its_read() {
+        let bus = crate::hil::HilConfig::default();
+        let replies = crate::hil::read_reply_times_us(&bus).map(|r| r * 1e-6);
+        for phases in [crate::servo::mounting::TICK_PHASE_S, [0.0; 6], [0.999e-3; 6]] {
+            let offsets = ServoModel::default().with_tick_phases(phases).sample_offsets_s;
+            for k in 0..SERVO_COUNT {
+                let (o, r) = (offsets[k], replies[k]);
+                assert!(o <= r + 1e-12 && o > r - 1e-3, "{k}: {o} for a reply at {r}");
+                let on_tick = ((o - phases[k]) / 1e-3).round() * 1e-3 + phases[k];
+                assert!((o - on_tick).abs() < 1e-12, "{k}: {o} is not on its tick");
+            }
+        }
+        let early = ServoModel::default().with_tick_phases([0.999e-3; 6]);
+        assert!(early.sample_offsets_s[0] < 0.0, "servo 1's tick before the period");
+    }
+
     #[test]
     fn commands_take_effect_after_the_bus_latency() {
         let model = ServoModel {
