@@ -309,17 +309,29 @@ mod tests {
     fn each_servo_is_sampled_at_its_last_tick_before_its_read() {
         let bus = crate::hil::HilConfig::default();
         let replies = crate::hil::read_reply_times_us(&bus).map(|r| r * 1e-6);
-        for phases in [crate::servo::mounting::TICK_PHASE_S, [0.0; 6], [0.999e-3; 6]] {
-            let offsets = ServoModel::default().with_tick_phases(phases).sample_offsets_s;
+        for phases in [
+            crate::servo::mounting::TICK_PHASE_S,
+            [0.0; 6],
+            [0.999e-3; 6],
+        ] {
+            let offsets = ServoModel::default()
+                .with_tick_phases(phases)
+                .sample_offsets_s;
             for k in 0..SERVO_COUNT {
                 let (o, r) = (offsets[k], replies[k]);
-                assert!(o <= r + 1e-12 && o > r - 1e-3, "{k}: {o} for a reply at {r}");
+                assert!(
+                    o <= r + 1e-12 && o > r - 1e-3,
+                    "{k}: {o} for a reply at {r}"
+                );
                 let on_tick = ((o - phases[k]) / 1e-3).round() * 1e-3 + phases[k];
                 assert!((o - on_tick).abs() < 1e-12, "{k}: {o} is not on its tick");
             }
         }
         let early = ServoModel::default().with_tick_phases([0.999e-3; 6]);
-        assert!(early.sample_offsets_s[0] < 0.0, "servo 1's tick before the period");
+        assert!(
+            early.sample_offsets_s[0] < 0.0,
+            "servo 1's tick before the period"
+        );
     }
 
     #[test]
