@@ -12,7 +12,8 @@ mod sensing;
 
 pub use actuation::{wheel_commands, Actuation, StallTorque};
 pub use sensing::{
-    refine_rate, JointSample, RateSource, Sensing, SensingConfig, SensingResult, SensingWarnings,
+    refine_rate, to_period_start, JointSample, RateSource, Sensing, SensingConfig, SensingResult,
+    SensingWarnings, SAMPLE_TIME_US,
 };
 
 use brail_protocol::units;

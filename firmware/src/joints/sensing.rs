@@ -49,6 +49,52 @@ pub struct SensingConfig {
     /// Present Voltage outside [min, max] V is a fault.
     pub voltage_min: f32,
     pub voltage_max: f32,
+    /// When each servo's registers were measured, on average, µs after the period's start
+    /// (calibration order); the joint values are moved to the period's start with them
+    /// ([`to_period_start`]). Default [`SAMPLE_TIME_US`].
+    pub sample_time_us: [i16; SERVO_COUNT],
+}
+
+/// The expected measurement time of each servo's registers, µs after the period's start, for
+/// the product loop's bus schedule at 1 Mbit/s with Return Delay Time 0 (docs/bus.md): the
+/// k-th READ (8 bytes, 80 µs) reaches its servo 80 + 242·k µs in (each earlier READ and its
+/// 14-byte reply, 220 µs, plus a 22 µs turnaround), and the servo answers with the registers
+/// of its last control tick, which falls anywhere in the millisecond before
+/// (`CONTROL_TICK`: 1 ms, the AX/RX control interrupt): on average 500 µs earlier.
+pub const SAMPLE_TIME_US: [i16; SERVO_COUNT] = [-420, -178, 64, 306, 548, 790];
+
+/// θ_b, θ̇_b moved from the joints' mean measurement times to the period's start:
+/// θ ← θ − θ̇·t̄, θ̇ ← θ̇ − a·t̄ with t̄ the mean [`SensingConfig::sample_time_us`] of the
+/// joint's servos that answered (`answered`, one bit per servo) and `accel` the predicted
+/// shape acceleration. The ankle, knee and hip registers are then of one instant, as the model
+/// takes them: with the default schedule the hips' are 1 ms newer than the ankles', worth
+/// 0.02 rad at the takeoff's 20 rad/s.
+pub fn to_period_start(
+    table: &[ServoCalibration; SERVO_COUNT],
+    sample_time_us: &[i16; SERVO_COUNT],
+    answered: u8,
+    theta: &[f32; JOINT_COUNT],
+    omega: &[f32; JOINT_COUNT],
+    accel: &[f32; JOINT_COUNT],
+) -> ([f32; JOINT_COUNT], [f32; JOINT_COUNT]) {
+    let mut out = (*theta, *omega);
+    for j in 0..JOINT_COUNT {
+        let (mut sum, mut n) = (0i32, 0i32);
+        for i in 0..SERVO_COUNT {
+            if table[i].joint.index() == j && answered & (1 << i) != 0 {
+                sum += sample_time_us[i] as i32;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            continue;
+        }
+        // One or two servos a joint: no divide (~480 cycles on the ATmega128).
+        let t = sum as f32 * if n == 2 { 0.5e-6 } else { 1e-6 / n as f32 };
+        out.0[j] -= omega[j] * t;
+        out.1[j] -= accel[j] * t;
+    }
+    out
 }
 
 impl Default for SensingConfig {
@@ -64,6 +110,7 @@ impl Default for SensingConfig {
             missing_periods: 3,
             voltage_min: 10.0,
             voltage_max: 21.0,
+            sample_time_us: SAMPLE_TIME_US,
         }
     }
 }
