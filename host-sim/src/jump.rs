@@ -553,7 +553,12 @@ pub const JUMP_MIN_HEIGHT: f64 = 0.001;
 /// Slip intervals closer than this are reported as one, s.
 const MERGE_GAP_S: f64 = 0.005;
 
-/// Tracks intervals where |Fx/Fy| at the toe exceeds the friction coefficient.
+/// Tracks intervals where the foot's horizontal ground force exceeds the friction coefficient
+/// times its vertical force: |Fx| > μ (Fy,toe + Fy,heel). The foot is one rigid body, so it
+/// slides only when the whole tangential force exceeds the friction its two contacts can
+/// give together. The model's heel is frictionless, so all of Fx is reported at the toe; but a
+/// real heel pressed down carries its share. (Until 2026-12-14 the check used the toe's Fy
+/// alone, and every landing on the heel spring "slipped" while the toe was barely loaded.)
 struct SlipTracker {
     mu: f64,
     open: Option<GrfViolation>,
@@ -572,7 +577,8 @@ impl SlipTracker {
     fn record(&mut self, t: f64, grf: &Grf, stance: bool) {
         let [fx, fy] = grf.toe;
         // Fy ≤ 0 is the toe leaving the ground (the plant lifts it off), not a slip.
-        let ratio = if fy > 0.0 { (fx / fy).abs() } else { 0.0 };
+        let foot_fy = fy + grf.ankle[1].max(0.0);
+        let ratio = if fy > 0.0 { (fx / foot_fy).abs() } else { 0.0 };
         if stance && ratio > self.mu {
             // Slips separated by less than MERGE_GAP (toe chatter) are one interval.
             if self.open.is_none() {
@@ -596,5 +602,34 @@ impl SlipTracker {
     fn finish(mut self) -> Vec<GrfViolation> {
         self.done.extend(self.open.take());
         self.done
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grf(toe: [f64; 2], heel: f64) -> Grf {
+        Grf {
+            toe,
+            ankle: [0.0, heel],
+        }
+    }
+
+    /// A foot slips when the horizontal force exceeds μ times the vertical force of its
+    /// contacts together; a toe barely loaded beside a loaded heel does not make a slip, the
+    /// toe alone does, and a toe leaving the ground (Fy ≤ 0) is not one.
+    #[test]
+    fn slip_is_judged_on_the_whole_foot() {
+        let mut s = SlipTracker::new(0.6);
+        s.record(0.000, &grf([3.0, 0.5], 10.0), true); // 3 / 10.5 = 0.29: holds
+        s.record(0.001, &grf([3.0, 0.5], 0.0), true); // 3 / 0.5 = 6: slips
+        s.record(0.002, &grf([3.0, 0.5], 0.0), true);
+        s.record(0.003, &grf([3.0, -0.1], 0.0), true); // lifting off
+        s.record(0.020, &grf([3.0, 0.5], 0.0), false); // not in stance
+        let v = s.finish();
+        assert_eq!(v.len(), 1, "{v:?}");
+        assert_eq!((v[0].t_start, v[0].t_end, v[0].steps), (0.001, 0.002, 2));
+        assert!((v[0].max_ratio - 6.0).abs() < 1e-12);
     }
 }
