@@ -456,6 +456,7 @@ impl Observer {
 
     /// Foot flat at a sample: θ1 = the static deflection, σ = M_s,1b θ̇_b. Returns the
     /// sample's shape terms.
+    #[inline(never)]
     fn hold_heel(
         &mut self,
         model: &Model<f32>,
@@ -481,7 +482,10 @@ impl Observer {
         }
     }
 
-    /// Clamps, updates θ̇1 and the clamp flag at the end of a step.
+    /// Clamps, updates θ̇1 and the clamp flag at the end of a step. Out of line, as is
+    /// [`Self::hold_heel`]: their temporaries would be in `step`'s frame on the deepest stack
+    /// path (the liftoff test) though neither runs in it.
+    #[inline(never)]
     fn finish(
         &mut self,
         model: &Model<f32>,
@@ -533,13 +537,15 @@ impl Observer {
         s_a: f32,
         s_b: f32,
         heel_down: bool,
-        start: Option<Stage>,
+        start: Option<&Stage>,
     ) -> Stage {
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
         // evaluated once and shared with the projections at both ends.
         let s_mid = 0.5 * (s_a + s_b);
-        let mut stages = [start.unwrap_or_else(|| self.stage(model, path, s_a)); 3];
+        let mut stages = [start
+            .copied()
+            .unwrap_or_else(|| self.stage(model, path, s_a)); 3];
         stages[2] = self.stage(model, path, s_b);
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
@@ -593,7 +599,7 @@ impl Observer {
             // What stance_interval changes, for the rollback.
             let before = (self.theta1, self.momentum, self.mode);
             let heel_down = self.mode == ContactMode::HeelDown;
-            let b = self.stance_interval_from(model, path, s_a, s_b, heel_down, Some(a));
+            let b = self.stance_interval_from(model, path, s_a, s_b, heel_down, Some(&a));
             let vy_b = self.stance_cm_velocity_y(model, &b);
             if (vy_b - vy_a) / dt < -g {
                 (self.theta1, self.momentum, self.mode) = before;
