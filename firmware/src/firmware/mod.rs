@@ -511,22 +511,7 @@ impl Firmware {
             warnings.insert(WarningFlags::CONTACT_LIMITED);
         }
         if !law.finite && phase.torque_on() {
-            // Latch now and send no torque this period.
-            let _ = self.supervisor.advance(&SupervisorInput {
-                now_us: input.time_us,
-                command: crate::io::Command::None,
-                detected: FaultFlags(FaultFlags::NON_FINITE),
-                theta_b,
-                omega_b,
-                initial_posture: self.gait.initial_posture,
-                touchdown_posture,
-                takeoff_end: self.gait.takeoff_end,
-                touchdown_start: self.gait.touchdown_start,
-                toe_down: false,
-                ground_contact: false,
-                contact_imminent: false,
-                heel_down: false,
-            });
+            self.latch_non_finite(input.time_us, &theta_b, &omega_b);
         }
 
         // 6. Wheel commands.
@@ -675,6 +660,33 @@ impl Firmware {
         }
         self.sensing.set_latest_rates(&omega);
         omega
+    }
+
+    /// Latches NON_FINITE now (the law gave a non-finite torque): no torque this period. Out
+    /// of line: its supervisor input stays out of `period`'s frame, which is on the
+    /// ATmega128's deepest stack path.
+    #[inline(never)]
+    fn latch_non_finite(
+        &mut self,
+        now_us: u32,
+        theta_b: &[f32; JOINT_COUNT],
+        omega_b: &[f32; JOINT_COUNT],
+    ) {
+        let _ = self.supervisor.advance(&SupervisorInput {
+            now_us,
+            command: crate::io::Command::None,
+            detected: FaultFlags(FaultFlags::NON_FINITE),
+            theta_b: *theta_b,
+            omega_b: *omega_b,
+            initial_posture: self.gait.initial_posture,
+            touchdown_posture: self.gait.touchdown.reference(0.0).theta,
+            takeoff_end: self.gait.takeoff_end,
+            touchdown_start: self.gait.touchdown_start,
+            toe_down: false,
+            ground_contact: false,
+            contact_imminent: false,
+            heel_down: false,
+        });
     }
 
     /// Joint torque limits at the servos' voltages.
