@@ -62,6 +62,8 @@ struct stack_track {
     int peak_depth;
     uint32_t peak_sites[STACK_PATH_MAX];
     uint16_t peak_sp_after[STACK_PATH_MAX];
+    /* A call found the shadow stack full (deeper than STACK_PATH_MAX). */
+    int overflow;
 };
 
 static inline uint16_t stack_pointer(avr_t *avr) { return avr->data[R_SPL] | avr->data[R_SPH] << 8; }
@@ -77,9 +79,13 @@ static inline int stack_step(avr_t *avr, struct stack_track *t) {
     else if (writes_spl(op))
         t->sp_split = 0;
     uint16_t sp = stack_pointer(avr);
-    if (is_call(op) && t->depth < STACK_PATH_MAX) {
-        t->sites[t->depth] = pc;
-        t->sp_after[t->depth++] = sp;
+    if (is_call(op)) {
+        if (t->depth < STACK_PATH_MAX) {
+            t->sites[t->depth] = pc;
+            t->sp_after[t->depth++] = sp;
+        } else {
+            t->overflow = 1;
+        }
     } else if (is_return(op)) {
         while (t->depth && t->sp_after[t->depth - 1] < sp)
             t->depth--;

@@ -15,7 +15,7 @@
 #include "atmega128.h"
 #include "avr_ioport.h"
 
-#define MAX_DEPTH 64
+#define MAX_DEPTH STACK_PATH_MAX
 #define TABLE_BITS 20
 
 static int high;
@@ -31,11 +31,6 @@ static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
         pulses++;
     }
 }
-
-struct frame {
-    uint32_t call_site; /* byte address of the call instruction */
-    uint16_t sp_after;  /* SP right after the call pushed its return address */
-};
 
 struct entry {
     int depth; /* 0 = empty slot */
@@ -68,9 +63,6 @@ static void add(const uint32_t *pcs, int n, unsigned long long cycles) {
 }
 
 
-
-static uint16_t sp(avr_t *avr) { return avr->data[R_SPL] | avr->data[R_SPH] << 8; }
-
 int main(int argc, char **argv) {
     if (argc < 4) {
         fprintf(stderr, "usage: %s FIRMWARE.elf FIRST LAST\n", argv[0]);
@@ -82,53 +74,41 @@ int main(int argc, char **argv) {
     avr->log = 0;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 5), on_pin, avr);
     table = calloc(1u << TABLE_BITS, sizeof *table);
-    struct frame stack[MAX_DEPTH];
-    int depth = 0, overflow = 0;
+    /* The shadow call stack and the prologue-split rule are atmega128.h's (stack_step); the
+     * deepest point here is the profiled periods' own. */
+    struct stack_track st = {0};
+    st.min_sp = 0xFFFF;
     uint32_t pcs[MAX_DEPTH + 1];
-    /* The call path at the deepest stack point of the profiled periods. */
     uint16_t min_sp = 0xFFFF;
     int startup = getenv("STARTUP") != NULL;
-    int sp_split = 0;
     uint32_t deepest[MAX_DEPTH + 1];
     uint16_t deepest_sp[MAX_DEPTH + 1];
     int deepest_n = 0;
     while (pulses <= last) {
         uint32_t pc = avr->pc;
-        uint16_t op = opcode(avr, pc);
+        /* The frames open before this instruction: a CALL's cycles are its caller's. A push
+         * writes sites[depth] and a pop only lowers depth, so sites[0..depth) stay valid. */
+        int depth = st.depth;
         avr_cycle_count_t before = avr->cycle;
         int was_high = high;
-        int state = avr_run(avr);
-        if (writes_sph(op))
-            sp_split = 1;
-        else if (writes_spl(op))
-            sp_split = 0;
+        int state = stack_step(avr, &st);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "firmware stopped (state %d)\n", state);
             break;
         }
         /* STARTUP=1: also the code before the first period (Firmware::new's stack). */
         if ((was_high || (startup && pulses == 0)) && pulses >= first) {
-            for (int i = 0; i < depth; i++)
-                pcs[i] = stack[i].call_site;
+            memcpy(pcs, st.sites, depth * sizeof *pcs);
             pcs[depth] = pc;
             add(pcs, depth + 1, avr->cycle - before);
-            if (sp(avr) < min_sp && !sp_split) {
-                min_sp = sp(avr);
+            uint16_t sp = stack_pointer(avr);
+            if (sp < min_sp && !st.sp_split) {
+                min_sp = sp;
                 memcpy(deepest, pcs, (depth + 1) * sizeof *pcs);
-                for (int i = 0; i < depth; i++)
-                    deepest_sp[i] = stack[i].sp_after;
+                memcpy(deepest_sp, st.sp_after, depth * sizeof *deepest_sp);
                 deepest_sp[depth] = min_sp;
                 deepest_n = depth + 1;
             }
-        }
-        if (is_call(op)) {
-            if (depth < MAX_DEPTH)
-                stack[depth++] = (struct frame){pc, sp(avr)};
-            else
-                overflow = 1;
-        } else if (is_return(op)) {
-            while (depth && stack[depth - 1].sp_after < sp(avr))
-                depth--;
         }
     }
     /* Each call site with the stack depth (bytes below RAMEND) right after its call. */
@@ -137,7 +117,7 @@ int main(int argc, char **argv) {
     for (int k = 0; k < deepest_n; k++)
         fprintf(stderr, " %x@%u", deepest[k], avr->ramend - deepest_sp[k]);
     fprintf(stderr, "\n");
-    if (overflow)
+    if (st.overflow)
         fprintf(stderr, "warning: call depth over %d\n", MAX_DEPTH);
     for (unsigned long i = 0; i < 1u << TABLE_BITS; i++) {
         struct entry *e = &table[i];
