@@ -367,15 +367,10 @@ pub fn serve_cmd(a: ServeArgs) -> Result<()> {
     let mut servos: Vec<Servo> = if a.factory {
         vec![Servo::factory(ActuatorParams::default())]
     } else {
-        MOUNTING
-            .iter()
-            .zip(crate::servo::mounting::TICK_PHASE_S)
-            .map(|(m, phase)| {
-                let mut s = Servo::commissioned(m.id, choice.register, ActuatorParams::default());
-                s.set_tick_phase(phase);
-                s
-            })
-            .collect()
+        crate::hil::commissioned_servos(&HilConfig {
+            baud_register: choice.register,
+            ..Default::default()
+        })
     };
     let model = Model::new(&Params::<f64>::table_i());
     let scenario =
