@@ -315,10 +315,9 @@ impl Plant {
         let damping = self.heel_damping();
         let frame = |x: &[f64; 12]| FlightFrame::new(&model, x, damping);
         let f = |x: &[f64; 12]| frame(x).derivative(&model, u);
-        let start = match self.flight_cache.take() {
-            Some((cx, frame)) if cx == x => frame,
-            _ => frame(&x),
-        };
+        let start = self.flight_frame();
+        // Consumed: the step caches its end frame again when it ends without an event.
+        self.flight_cache = None;
         let end = rk4_from(&x, &start.derivative(&model, u), h, f);
         let end_frame = frame(&end);
         let toe_height = |x: &[f64; 12]| frame(x).toe_height;
