@@ -511,7 +511,7 @@ impl Firmware {
             warnings.insert(WarningFlags::CONTACT_LIMITED);
         }
         if !law.finite && phase.torque_on() {
-            self.latch_non_finite(input.time_us, &theta_b, &omega_b);
+            self.latch_non_finite(input.time_us, &theta_b, &omega_b, &touchdown_posture);
         }
 
         // 6. Wheel commands.
@@ -671,6 +671,7 @@ impl Firmware {
         now_us: u32,
         theta_b: &[f32; JOINT_COUNT],
         omega_b: &[f32; JOINT_COUNT],
+        touchdown_posture: &[f32; JOINT_COUNT],
     ) {
         let _ = self.supervisor.advance(&SupervisorInput {
             now_us,
@@ -679,7 +680,7 @@ impl Firmware {
             theta_b: *theta_b,
             omega_b: *omega_b,
             initial_posture: self.gait.initial_posture,
-            touchdown_posture: self.gait.touchdown.reference(0.0).theta,
+            touchdown_posture: *touchdown_posture,
             takeoff_end: self.gait.takeoff_end,
             touchdown_start: self.gait.touchdown_start,
             toe_down: false,
