@@ -328,20 +328,7 @@ impl Firmware {
         warnings.0 |= s.warnings.0;
         let omega_b = self.refine_rates(&s, dt);
         // Each servo's registers are of its own instant: all at the period's start.
-        let answered = input
-            .servos
-            .feedback
-            .iter()
-            .enumerate()
-            .fold(0u8, |m, (i, f)| if f.is_some() { m | 1 << i } else { m });
-        let (theta_b, omega_b) = joints::to_period_start(
-            &self.config.calibration,
-            &self.config.sensing.sample_time_us,
-            answered,
-            &s.sample.theta,
-            &omega_b,
-            &accel_prev,
-        );
+        let (theta_b, omega_b) = joints::to_period_start(&s.sample, &omega_b, &accel_prev);
         if s.missing != 0 {
             detected.insert(FaultFlags::SERVO_MISSING);
         }

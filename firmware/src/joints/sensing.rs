@@ -63,34 +63,22 @@ pub struct SensingConfig {
 /// (`CONTROL_TICK`: 1 ms, the AX/RX control interrupt): on average 500 µs earlier.
 pub const SAMPLE_TIME_US: [i16; SERVO_COUNT] = [-420, -178, 64, 306, 548, 790];
 
-/// θ_b, θ̇_b moved from the joints' mean measurement times to the period's start:
-/// θ ← θ − θ̇·t̄, θ̇ ← θ̇ − a·t̄ with t̄ the mean [`SensingConfig::sample_time_us`] of the
-/// joint's servos that answered (`answered`, one bit per servo) and `accel` the predicted
-/// shape acceleration. The ankle, knee and hip registers are then of one instant, as the model
-/// takes them: with the default schedule the hips' are 1 ms newer than the ankles', worth
-/// 0.02 rad at the takeoff's 20 rad/s.
+/// The sample's θ_b and the rates `omega` moved from the joints' mean measurement times
+/// ([`JointSample::sample_time`]) to the period's start: θ ← θ − θ̇·t̄, θ̇ ← θ̇ − a·t̄ with
+/// `accel` the predicted shape acceleration; unmeasured joints as they are. The ankle, knee and
+/// hip registers are then of one instant, as the model takes them: with the default schedule
+/// the hips' are 1 ms newer than the ankles', worth 0.02 rad at the takeoff's 20 rad/s.
 pub fn to_period_start(
-    table: &[ServoCalibration; SERVO_COUNT],
-    sample_time_us: &[i16; SERVO_COUNT],
-    answered: u8,
-    theta: &[f32; JOINT_COUNT],
+    sample: &JointSample,
     omega: &[f32; JOINT_COUNT],
     accel: &[f32; JOINT_COUNT],
 ) -> ([f32; JOINT_COUNT], [f32; JOINT_COUNT]) {
-    let mut out = (*theta, *omega);
+    let mut out = (sample.theta, *omega);
     for j in 0..JOINT_COUNT {
-        let (mut sum, mut n) = (0i32, 0i32);
-        for i in 0..SERVO_COUNT {
-            if table[i].joint.index() == j && answered & (1 << i) != 0 {
-                sum += sample_time_us[i] as i32;
-                n += 1;
-            }
-        }
-        if n == 0 {
+        if sample.measured & (1 << j) == 0 {
             continue;
         }
-        // One or two servos a joint: no divide (~480 cycles on the ATmega128).
-        let t = sum as f32 * if n == 2 { 0.5e-6 } else { 1e-6 / n as f32 };
+        let t = sample.sample_time[j];
         out.0[j] -= omega[j] * t;
         out.1[j] -= accel[j] * t;
     }
@@ -159,6 +147,9 @@ pub struct JointSample {
     pub saturated: u8,
     /// Bit j set: joint j was measured (at least one servo answered).
     pub measured: u8,
+    /// When joint j's registers were measured, s after the period's start: the mean
+    /// [`SensingConfig::sample_time_us`] of the servos that answered (0 if none did).
+    pub sample_time: [f32; JOINT_COUNT],
 }
 
 /// What [`Sensing::update`] found.
@@ -306,6 +297,7 @@ impl Sensing {
             rate_from_position: 0,
             saturated: 0,
             measured: 0,
+            sample_time: [0.0; JOINT_COUNT],
         };
         let mut next = Previous {
             theta: [0.0; JOINT_COUNT],
@@ -324,6 +316,7 @@ impl Sensing {
             let mut saturated = false;
             let mut angles = [0.0f32; 2];
             let mut rates = [0.0f32; 2];
+            let mut time_sum = 0i32;
             for i in 0..SERVO_COUNT {
                 let cal = &table[i];
                 if cal.joint.index() != j {
@@ -340,6 +333,7 @@ impl Sensing {
                     rate_sum += s.rate;
                     saturated |= s.saturated;
                     torque_sum += s.load_fraction * stall.at(self.volts[i]);
+                    time_sum += cfg.sample_time_us[i] as i32;
                 }
             }
             // Leg agreement (both legs answered).
@@ -387,6 +381,7 @@ impl Sensing {
             };
             let theta = angle_sum * inv_n;
             let reg = rate_sum * inv_n;
+            sample.sample_time[j] = time_sum as f32 * inv_n * 1e-6;
             // Each servo saturates in its own frame; the joint register is trusted only if
             // none of its servos is saturated.
             let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;

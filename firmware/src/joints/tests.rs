@@ -254,10 +254,34 @@ fn torques_beyond_the_stall_saturate_and_the_joint_limit_follows_the_voltage() {
     assert_eq!(w, [0; 6]);
 }
 
+/// Each joint's measurement time is the mean sample time of its servos that answered: both
+/// legs, one leg, or none (0: the prediction is at the period's start).
+#[test]
+fn a_joint_is_measured_at_the_mean_time_of_its_servos_that_answered() {
+    let times = SAMPLE_TIME_US;
+    let t = |i: usize| times[i] as f32 * 1e-6;
+    let mut readings = readings_for([2.0, -0.9, 0.5], [0.0; 3]);
+    let stall = StallTorque::PAPER;
+    let mut sensing = Sensing::new(SensingConfig::default(), 18.0);
+    let s = sensing.update(&CALIBRATION, &stall, &readings, 0.01, &[0.0; 3]);
+    for j in 0..3 {
+        let ids = (0..6).filter(|&i| CALIBRATION[i].joint.index() == j);
+        let tbar = ids.clone().map(t).sum::<f32>() / ids.count() as f32;
+        assert!((s.sample.sample_time[j] - tbar).abs() < 1e-9, "{j}");
+    }
+    // The hip's second servo (ID 6, the latest) silent, then no hip servo at all.
+    readings.feedback[5] = None;
+    let s = sensing.update(&CALIBRATION, &stall, &readings, 0.01, &[0.0; 3]);
+    assert_eq!(s.sample.sample_time[2], t(4));
+    readings.feedback[4] = None;
+    let s = sensing.update(&CALIBRATION, &stall, &readings, 0.01, &[0.0; 3]);
+    assert_eq!(s.sample.measured & 0b100, 0);
+    assert_eq!(s.sample.sample_time[2], 0.0);
+}
+
 /// Joints moving at constant rates, each servo measured at its own time: the mean of a
 /// joint's servos, moved by the mean sample time, is the angle at the period's start; the
-/// rate moves with the acceleration; a servo that did not answer does not count, and a joint
-/// with none is left as it is.
+/// rate moves with the acceleration; an unmeasured joint is left as it is.
 #[test]
 fn joint_values_move_to_the_period_start() {
     let times = SAMPLE_TIME_US;
@@ -267,36 +291,44 @@ fn joint_values_move_to_the_period_start() {
         [100.0, -300.0, 500.0],
     );
     let t = |i: usize| times[i] as f32 * 1e-6;
-    // The joint's values as the mean of its servos' readings at their times.
-    let measured = |answered: u8| -> ([f32; 3], [f32; 3]) {
-        let mut th = [0.0f32; 3];
-        let mut w = [0.0f32; 3];
-        for j in 0..3 {
-            let servos =
-                (0..6).filter(|&i| CALIBRATION[i].joint.index() == j && answered & (1 << i) != 0);
-            let n = servos.clone().count().max(1) as f32;
-            th[j] = servos
-                .clone()
-                .map(|i| theta0[j] + omega[j] * t(i))
-                .sum::<f32>()
-                / n;
-            w[j] = servos.map(|i| omega[j] + accel[j] * t(i)).sum::<f32>() / n;
-        }
-        (th, w)
+    // The joint's values as the mean of its two servos' readings at their times.
+    let mut sample = JointSample {
+        theta: [0.0; 3],
+        rate_register: [0.0; 3],
+        rate: [0.0; 3],
+        torque: [0.0; 3],
+        mean_rate: [0.0; 3],
+        rate_from_position: 0,
+        saturated: 0,
+        measured: 0b111,
+        sample_time: [0.0; 3],
     };
-    let (th, w) = measured(0x3f);
-    let (at0, w0) = to_period_start(&CALIBRATION, &times, 0x3f, &th, &w, &accel);
+    let mut w = [0.0f32; 3];
     for j in 0..3 {
-        // The joint's mean sample time: the correction is exact to first order in it; what
-        // is left is a·t̄² (the measured rate is itself a·t̄ off).
-        let ids = (0..6).filter(|&i| CALIBRATION[i].joint.index() == j);
-        let tbar = ids.clone().map(t).sum::<f32>() / ids.count() as f32;
+        let servos = (0..6).filter(|&i| CALIBRATION[i].joint.index() == j);
+        sample.theta[j] = servos
+            .clone()
+            .map(|i| theta0[j] + omega[j] * t(i))
+            .sum::<f32>()
+            / 2.0;
+        w[j] = servos
+            .clone()
+            .map(|i| omega[j] + accel[j] * t(i))
+            .sum::<f32>()
+            / 2.0;
+        sample.sample_time[j] = servos.map(t).sum::<f32>() / 2.0;
+    }
+    let (at0, w0) = to_period_start(&sample, &w, &accel);
+    for j in 0..3 {
+        // The correction is exact to first order in the joint's mean sample time; what is
+        // left is a·t̄² (the measured rate is itself a·t̄ off).
+        let tbar = sample.sample_time[j];
         let left = (at0[j] - theta0[j]).abs();
         assert!(left <= accel[j].abs() * tbar * tbar + 2e-6, "{j}: {left}");
         assert!(
-            left < 0.05 * (th[j] - theta0[j]).abs(),
+            left < 0.05 * (sample.theta[j] - theta0[j]).abs(),
             "{j}: {left}, uncorrected {}",
-            th[j] - theta0[j]
+            sample.theta[j] - theta0[j]
         );
         assert!(
             (w0[j] - omega[j]).abs() < 1e-4,
@@ -305,11 +337,8 @@ fn joint_values_move_to_the_period_start() {
             omega[j]
         );
     }
-    // The hip's second servo (ID 6, the latest) silent: the first one's time alone.
-    let (th, w) = measured(0x1f);
-    let (at0, _) = to_period_start(&CALIBRATION, &times, 0x1f, &th, &w, &accel);
-    assert!((at0[2] - theta0[2]).abs() <= accel[2] * t(4) * t(4) + 2e-6);
-    // No hip servo answered: the hip is left as it came.
-    let (at0, w0) = to_period_start(&CALIBRATION, &times, 0x0f, &th, &w, &accel);
-    assert_eq!((at0[2], w0[2]), (th[2], w[2]));
+    // The hip unmeasured: left as it came.
+    sample.measured = 0b011;
+    let (at0, w0) = to_period_start(&sample, &w, &accel);
+    assert_eq!((at0[2], w0[2]), (sample.theta[2], w[2]));
 }
