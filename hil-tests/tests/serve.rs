@@ -55,26 +55,33 @@ fn wait_exit(child: &mut std::process::Child) -> std::process::ExitStatus {
     }
 }
 
+/// `brail serve --pty --no-plant` with `extra` arguments, and its pty opened (the path is the
+/// first line it prints).
+fn serve_on_a_pty(extra: &[&std::ffi::OsStr]) -> (std::process::Child, std::fs::File) {
+    let mut child = Command::new(brail())
+        .args(["serve", "--pty", "--no-plant"])
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let tty = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(line.trim())
+        .unwrap();
+    (child, tty)
+}
+
 #[test]
 fn answers_a_ping_on_the_pty_and_stops_on_sigterm_and_sigint() {
     for sig in ["-TERM", "-INT"] {
-        let mut child = Command::new(brail())
-            .args(["serve", "--pty", "--no-plant"])
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let path = line.trim();
-        let mut tty = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(path)
-            .unwrap();
+        let (mut child, mut tty) = serve_on_a_pty(&[]);
         // Raw enough for bytes: the server set the pty raw; no echo, no translation.
         tty.write_all(&[0xFF, 0xFF, 0x03, 0x02, 0x01, 0xF9])
             .unwrap();
@@ -97,23 +104,7 @@ fn answers_a_ping_on_the_pty_and_stops_on_sigterm_and_sigint() {
 fn records_the_served_bytes_with_capture() {
     use brail_host_sim::capture::{frames, text, Direction};
     let file = std::env::temp_dir().join(format!("brail-serve-{}.cap", std::process::id()));
-    let mut child = Command::new(brail())
-        .args(["serve", "--pty", "--no-plant", "--capture"])
-        .arg(&file)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let mut tty = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(line.trim())
-        .unwrap();
+    let (mut child, mut tty) = serve_on_a_pty(&["--capture".as_ref(), file.as_os_str()]);
     let ping = [0xFF, 0xFF, 0x03, 0x02, 0x01, 0xF9];
     let status = [0xFF, 0xFF, 0x03, 0x02, 0x00, 0xFA];
     let mut got = [0u8; 6];
