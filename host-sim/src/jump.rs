@@ -222,7 +222,7 @@ pub fn run<C: Controller>(
         let report = if i < n && !plant.stopped() {
             plant.step(step.torques)
         } else {
-            observe(&plant, step.torques)
+            plant.observe(step.torques)
         };
         rec.record(&plant, &s, &report, &step, before);
         if plant.stopped() && i < n {
@@ -379,13 +379,6 @@ impl Recorder {
 struct Landing {
     posture: [f64; 3],
     rest_rate: f64,
-}
-
-fn observe(plant: &Plant, u: [f64; 3]) -> crate::plant::StepReport {
-    crate::plant::StepReport {
-        grf: plant.state().grf(&plant.model, u),
-        tau1: plant.contact_torque(),
-    }
 }
 
 /// Running maxima over the jump.

@@ -207,11 +207,23 @@ impl<S: Scalar> Model<S> {
     /// according to [`DampingForm`]. Zero while the heel is up (θ1 > 0); the ground only
     /// pushes, so a damper pull larger than the spring push gives 0, not a negative torque.
     pub fn ankle_contact_torque(&self, theta1: S, theta1_dot: S, sigma: S) -> S {
+        let form = self.params.contact.form;
+        self.ankle_contact_torque_in(form, theta1, theta1_dot, sigma)
+    }
+
+    /// [`Self::ankle_contact_torque`] with the damper's form given.
+    pub fn ankle_contact_torque_in(
+        &self,
+        form: DampingForm,
+        theta1: S,
+        theta1_dot: S,
+        sigma: S,
+    ) -> S {
         if theta1 > S::ZERO {
             return S::ZERO;
         }
         let c = &self.params.contact;
-        let damping = match c.form {
+        let damping = match form {
             DampingForm::Momentum => c.k5 * sigma,
             DampingForm::AnkleVelocity => c.k5 / c.k1_ref * theta1_dot,
         };

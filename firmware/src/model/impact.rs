@@ -1,4 +1,4 @@
-//! The inelastic toe impact, eqs. (15) and (17).
+//! The inelastic toe impact, eqs. (15) and (17), and its flat-foot form with the heel down.
 
 use super::{linalg, Configuration, Model, Scalar, Vec4};
 
@@ -56,5 +56,33 @@ impl<S: Scalar> Model<S> {
             theta_dot,
             sigma: p[0],
         })
+    }
+
+    /// Eq. (15) for a toe strike with the heel already on the ground, when the toe impulse
+    /// alone would leave θ̇1⁺ < 0 (the heel driven into the ground): the heel takes a vertical
+    /// impulse too, whose generalized impulse (Λ, 0, 0, 0) acts on θ1 only (the ankle's
+    /// position relative to the toe depends on θ1 alone), and θ̇1⁺ = 0. So rows 2–4 of
+    /// M_s θ̇⁺ = p keep p_b, θ̇_b⁺ = M_bb⁻¹ p_b, and σ⁺ = M_1b θ̇_b⁺ = p_1 + Λ.
+    /// `None` if the factorisation fails.
+    pub fn flat_foot_impact(
+        &self,
+        cfg: &Configuration<S>,
+        theta_dot: &Vec4<S>,
+        cm_velocity: [S; 2],
+    ) -> Option<ImpactResult<S>> {
+        let p = self.pre_impact_momentum(cfg, theta_dot, cm_velocity);
+        let ms = self.stance_mass_matrix(cfg);
+        let mut reduced = ms;
+        for k in 0..4 {
+            reduced[0][k] = S::ZERO;
+            reduced[k][0] = S::ZERO;
+        }
+        reduced[0][0] = S::ONE;
+        let theta_dot = linalg::solve_spd4(&reduced, &[S::ZERO, p[1], p[2], p[3]])?;
+        let mut sigma = S::ZERO;
+        for c in 1..4 {
+            sigma += ms[0][c] * theta_dot[c];
+        }
+        Some(ImpactResult { theta_dot, sigma })
     }
 }

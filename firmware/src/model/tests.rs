@@ -158,6 +158,31 @@ proptest! {
     }
 
     #[test]
+    fn the_flat_foot_impact_adds_a_pushing_heel_impulse(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0), v in prop::array::uniform2(-2.0f64..2.0)) {
+        // M_s θ̇⁺ = p + (Λ, 0, 0, 0) with θ̇1⁺ = 0: the shape rows keep p, and from the toe-only
+        // impact M_s (θ̇⁺ − θ̇_t) = Λ e1, so Λ = −θ̇_t,1 / (M_s⁻¹)_11, positive when the toe
+        // impulse alone would drive the heel down. Adding a constraint only takes energy.
+        let m = model();
+        let cfg = Configuration::new(&theta);
+        let ms = m.stance_mass_matrix(&cfg);
+        let p = m.pre_impact_momentum(&cfg, &w, v);
+        let toe = m.impact(&cfg, &w, v).unwrap();
+        let flat = m.flat_foot_impact(&cfg, &w, v).unwrap();
+        prop_assert_eq!(flat.theta_dot[0], 0.0);
+        for r in 1..4 {
+            let row: f64 = (0..4).map(|c| ms[r][c] * flat.theta_dot[c]).sum();
+            prop_assert!((row - p[r]).abs() < 1e-9 * (1.0 + p[r].abs()), "row {r}: {row} vs {}", p[r]);
+        }
+        let inv11 = linalg::solve_spd4(&ms, &unit(0)).unwrap()[0];
+        let lambda = -toe.theta_dot[0] / inv11;
+        prop_assert!((flat.sigma - p[0] - lambda).abs() < 1e-8 * (1.0 + lambda.abs()), "{} vs {}", flat.sigma - p[0], lambda);
+        if toe.theta_dot[0] < 0.0 {
+            prop_assert!(lambda > 0.0);
+        }
+        prop_assert!(quad(&ms, &flat.theta_dot) <= quad(&ms, &toe.theta_dot) * (1.0 + 1e-12) + 1e-12);
+    }
+
+    #[test]
     fn impact_preserves_angular_momentum_about_the_toe(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0), v in prop::array::uniform2(-2.0f64..2.0)) {
         // Angular momentum about the toe point before impact: spin about the CM plus the
         // moment of the CM momentum, computed from its definition.

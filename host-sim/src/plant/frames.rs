@@ -18,13 +18,15 @@ pub struct StanceFrame {
 }
 
 impl StanceFrame {
-    pub fn new(model: &Model<f64>, x: &[f64; 8]) -> Self {
+    /// `heel_damping`: the form of the ankle contact's damper (the model's own, or the point
+    /// form while the heel's contact began with a strike from the air; `Plant::heel_damping`).
+    pub fn new(model: &Model<f64>, x: &[f64; 8], heel_damping: DampingForm) -> Self {
         let theta = [x[0], x[1], x[2], x[3]];
         let theta_dot = [x[4], x[5], x[6], x[7]];
         let cfg = Configuration::new(&theta);
         let d = model.stance_dynamics(&cfg, &theta_dot);
         let sigma: f64 = (0..4).map(|c| d.mass[0][c] * theta_dot[c]).sum();
-        let tau1 = model.ankle_contact_torque(theta[0], theta_dot[0], sigma);
+        let tau1 = model.ankle_contact_torque_in(heel_damping, theta[0], theta_dot[0], sigma);
         StanceFrame {
             cfg,
             theta_dot,

@@ -9,7 +9,7 @@ mod state;
 
 pub use state::{Contact, Energy, Grf, PlantState};
 
-use brail_firmware::model::{Configuration, DampingForm, Model, Vec4};
+use brail_firmware::model::{Configuration, DampingForm, ImpactResult, Model, Vec4};
 use frames::{FlightFrame, StanceFrame};
 use integrate::{earliest, locate, rk4_from};
 use serde::Serialize;
@@ -146,7 +146,7 @@ impl Plant {
             Contact::Flight => 0.0,
             Contact::Stance { .. } => match self.current_frame() {
                 Some(frame) => frame.tau1,
-                None => StanceFrame::new(&self.model, &self.state.stance_vector()).tau1,
+                None => self.stance_frame_at(&self.state.stance_vector()).tau1,
             },
         }
     }
@@ -197,7 +197,9 @@ impl Plant {
         self.stopped = true;
     }
 
-    fn observe(&self, u: [f64; 3]) -> StepReport {
+    /// The ground forces and τ1 at the current state under joint torques `u`, without
+    /// stepping.
+    pub fn observe(&self, u: [f64; 3]) -> StepReport {
         match (self.state.contact, self.current_frame()) {
             (Contact::Stance { .. }, Some(frame)) => StepReport {
                 grf: frame.reaction(&self.model, &frame.acceleration(u)),
@@ -211,10 +213,13 @@ impl Plant {
                 },
                 tau1: 0.0,
             },
-            _ => StepReport {
-                grf: self.state.grf(&self.model, u),
-                tau1: self.contact_torque(),
-            },
+            (Contact::Stance { .. }, None) => {
+                let frame = self.stance_frame_at(&self.state.stance_vector());
+                StepReport {
+                    grf: frame.reaction(&self.model, &frame.acceleration(u)),
+                    tau1: frame.tau1,
+                }
+            }
         }
     }
 
@@ -235,6 +240,11 @@ impl Plant {
             Contact::Flight => self.advance_flight(h, u, depth),
         }
         self.check_domain();
+    }
+
+    /// A stance frame with the heel contact's current damper.
+    fn stance_frame_at(&self, x: &[f64; 8]) -> StanceFrame {
+        StanceFrame::new(&self.model, x, self.heel_damping())
     }
 
     fn advance_stance(&mut self, toe_x: f64, h: f64, u: [f64; 3], depth: u8) {
@@ -260,14 +270,15 @@ impl Plant {
     ) {
         let (model, tol) = (self.model, self.config.event_tolerance);
         let x = self.state.stance_vector();
-        let f = |x: &[f64; 8]| stance_derivative(&model, x, u);
-        let lift = |x: &[f64; 8]| toe_normal_force(&model, x, u);
+        let damping = self.heel_damping();
+        let f = |x: &[f64; 8]| stance_derivative(&model, x, u, damping);
+        let lift = |x: &[f64; 8]| toe_normal_force(&model, x, u, damping);
         if depth > 0 && fy <= 0.0 {
             self.lift_off();
             return self.advance(h, u, depth - 1);
         }
         let end = rk4_from(&x, &start.derivative(acc), h, f);
-        let end_frame = StanceFrame::new(&model, &end);
+        let end_frame = StanceFrame::new(&model, &end, damping);
         let end_lift = end_frame.reaction(&model, &end_frame.acceleration(u)).toe[1];
         // The ankle contact switches at θ1 = 0 (the SZD switching plane).
         let side = if x[0] > 0.0 { 1.0 } else { -1.0 };
@@ -284,6 +295,8 @@ impl Plant {
             Some((event, dt, mut xe)) => {
                 if event == 1 {
                     xe[0] = if side > 0.0 { 0.0 } else { f64::MIN_POSITIVE };
+                    // The heel leaves the ground: its next contact starts afresh.
+                    self.heel_from_air &= side > 0.0;
                 }
                 let cfg = Configuration::new(&[xe[0], xe[1], xe[2], xe[3]]);
                 self.state
@@ -305,7 +318,7 @@ impl Plant {
     fn stance_frame(&mut self, x: &[f64; 8]) -> StanceFrame {
         match self.cache.take() {
             Some((cx, frame)) if cx == *x => frame,
-            _ => StanceFrame::new(&self.model, x),
+            _ => self.stance_frame_at(x),
         }
     }
 
@@ -372,9 +385,10 @@ impl Plant {
         }
     }
 
+    /// The toe leaves the ground; a heel still down keeps its damper (`heel_damping`), whose
+    /// force is continuous with the stance τ1 in either form.
     fn lift_off(&mut self) {
         let s = self.state;
-        self.heel_from_air = false;
         self.state.contact = Contact::Flight;
         let state = StateRecord {
             t: s.t,
@@ -396,7 +410,7 @@ impl Plant {
             theta: s.theta,
             theta_dot: s.theta_dot,
         };
-        let Some(impact) = self.model.impact(&cfg, &s.theta_dot, s.cm_velocity) else {
+        let Some(impact) = self.toe_impact(&cfg, &s) else {
             return self.stop(PlantEvent::NonFinite { t: s.t });
         };
         let r = self.model.center_of_mass(&cfg);
@@ -419,6 +433,20 @@ impl Plant {
             cm_velocity_pre: s.cm_velocity,
             toe_x: s.cm[0] - r[0],
         });
+    }
+
+    /// The toe's impact (15); with the heel on the ground (θ1 ≤ 0 as the toe arrives) and the
+    /// toe impulse alone driving it further in (θ̇1⁺ < 0), the flat-foot impact in which the
+    /// heel takes an impulse too (`Model::flat_foot_impact`, what the observer assumes,
+    /// docs/model.md).
+    fn toe_impact(&self, cfg: &Configuration<f64>, s: &PlantState) -> Option<ImpactResult<f64>> {
+        let toe_only = self.model.impact(cfg, &s.theta_dot, s.cm_velocity)?;
+        if s.theta[0] <= 0.0 && toe_only.theta_dot[0] < 0.0 {
+            self.model
+                .flat_foot_impact(cfg, &s.theta_dot, s.cm_velocity)
+        } else {
+            Some(toe_only)
+        }
     }
 
     /// Stops on states the model does not cover: a non-finite state, a knee, hip or torso
@@ -456,22 +484,14 @@ impl Plant {
     }
 }
 
-fn stance_derivative(model: &Model<f64>, x: &[f64; 8], u: [f64; 3]) -> [f64; 8] {
-    let frame = StanceFrame::new(model, x);
+fn stance_derivative(model: &Model<f64>, x: &[f64; 8], u: [f64; 3], d: DampingForm) -> [f64; 8] {
+    let frame = StanceFrame::new(model, x, d);
     frame.derivative(&frame.acceleration(u))
 }
 
-fn toe_normal_force(model: &Model<f64>, x: &[f64; 8], u: [f64; 3]) -> f64 {
-    let frame = StanceFrame::new(model, x);
+fn toe_normal_force(model: &Model<f64>, x: &[f64; 8], u: [f64; 3], d: DampingForm) -> f64 {
+    let frame = StanceFrame::new(model, x, d);
     frame.reaction(model, &frame.acceleration(u)).toe[1]
-}
-
-/// Ground reaction on the toe (world frame) in stance.
-fn toe_reaction(model: &Model<f64>, theta: &Vec4<f64>, theta_dot: &Vec4<f64>, u: [f64; 3]) -> Grf {
-    let t = theta;
-    let w = theta_dot;
-    let frame = StanceFrame::new(model, &[t[0], t[1], t[2], t[3], w[0], w[1], w[2], w[3]]);
-    frame.reaction(model, &frame.acceleration(u))
 }
 
 #[cfg(test)]

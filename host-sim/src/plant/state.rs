@@ -1,6 +1,5 @@
 //! The plant state and the quantities derived from it (toe, GRF, energy).
 
-use super::toe_reaction;
 use brail_firmware::model::{Configuration, Model, Vec4};
 use serde::Serialize;
 
@@ -94,14 +93,6 @@ impl PlantState {
                 let r = model.center_of_mass(&Configuration::new(&self.theta));
                 [self.cm[0] - r[0], self.cm[1] - r[1]]
             }
-        }
-    }
-
-    /// Ground reaction forces under joint torques `u` (zero in flight).
-    pub fn grf(&self, model: &Model<f64>, u: [f64; 3]) -> Grf {
-        match self.contact {
-            Contact::Stance { .. } => toe_reaction(model, &self.theta, &self.theta_dot, u),
-            Contact::Flight => Grf::default(),
         }
     }
 

@@ -225,3 +225,74 @@ fn a_heel_strike_from_the_air_does_not_bounce() {
         );
     }
 }
+
+/// A heel-first landing whose toe then comes down: the toe strike with the heel already on
+/// the ground is the flat-foot impact (θ̇1⁺ = 0, the heel not driven into the ground), and
+/// the heel's damper keeps the point form it had since its strike, so the heel force does
+/// not jump at the toe strike and the toe stays down. With the toe impulse alone θ̇1⁺ was
+/// < 0 and, with (32), τ1 jumped to K5·|σ⁺|: a heel force of ~200 N that threw the body up
+/// and let the barely loaded toe slip for 13 ms in the default jump (docs/model.md).
+#[test]
+fn a_toe_strike_on_a_heel_already_down_is_flat_and_does_not_kick() {
+    for form in [DampingForm::AnkleVelocity, DampingForm::Momentum] {
+        let mut p = Params::<f64>::table_i();
+        p.contact.form = form;
+        let model = Model::new(&p);
+        // Heel first: the ankle 1 mm above the ground with the toe 4 mm higher, the CM
+        // falling at 0.3 m/s; the CM is ahead of the heel, so the foot then turns toe-down.
+        let theta = [-0.04, 2.3959, -1.4549, 1.0927];
+        let theta_dot = [0.0; 4];
+        let d1 = p.links[0].length;
+        let cfg = Configuration::new(&theta);
+        let r = model.center_of_mass(&cfg);
+        let toe_height = 1e-3 - d1 * theta[0].sin();
+        let s0 = PlantState {
+            t: 0.0,
+            theta,
+            theta_dot,
+            contact: Contact::Flight,
+            cm: [0.0, r[1] + toe_height],
+            cm_velocity: [0.0, -0.3],
+        };
+        let mut plant = Plant::from_state(model, PlantConfig::default(), s0);
+        let mut heel_before = 0.0;
+        let mut strike = None;
+        for _ in 0..2000 {
+            let report = plant.step([0.0; 3]);
+            if plant.state().contact != Contact::Flight {
+                strike = Some(plant.state().t);
+                break;
+            }
+            heel_before = report.grf.ankle[1];
+        }
+        let strike = strike.expect("the toe comes down");
+        assert!(
+            heel_before > 0.0,
+            "{form:?}: the heel is on the ground at the toe strike"
+        );
+        let post = plant
+            .events()
+            .iter()
+            .find_map(|e| match e {
+                PlantEvent::Touchdown { post, .. } => Some(*post),
+                _ => None,
+            })
+            .unwrap();
+        assert_eq!(post.theta_dot[0], 0.0, "{form:?}: the foot stops flat");
+        let mut heel_max: f64 = 0.0;
+        for _ in 0..100 {
+            let report = plant.step([0.0; 3]);
+            assert!(
+                plant.state().contact != Contact::Flight,
+                "{form:?}: the toe left the ground {:.4} s after its strike",
+                plant.state().t - strike
+            );
+            heel_max = heel_max.max(report.grf.ankle[1]);
+        }
+        let weight = model.mass * p.gravity;
+        assert!(
+            heel_max < heel_before + weight,
+            "{form:?}: heel force {heel_max:.1} N after the toe strike, {heel_before:.1} N before"
+        );
+    }
+}
