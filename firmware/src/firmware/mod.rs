@@ -178,7 +178,7 @@ fn gait_is_valid(gait: &Gait<f32>, config: &SupervisorConfig) -> bool {
             && p.gains.kd > 0.0
     });
     let timing = gait.takeoff_end > 0.0 && gait.touchdown_start > gait.takeoff_end;
-    let touchdown = gait.touchdown.reference(0.0).theta;
+    let touchdown = gait.touchdown.position(0.0);
     finite
         && timing
         && config.envelope.contains(&gait.initial_posture)
@@ -201,7 +201,7 @@ impl Firmware {
             map(gait.touchdown.gains),
             map(config.hold_gains),
         ];
-        let touchdown_posture = gait.touchdown.reference(0.0).theta;
+        let touchdown_posture = gait.touchdown.position(0.0);
         let landing_constants = model.landing_constants(touchdown_posture);
         let gait_fault = !gait_is_valid(&gait, &config.supervisor);
         Firmware {
@@ -414,7 +414,7 @@ impl Firmware {
 
         // 4. Supervisor.
         let faults_before = self.supervisor.faults;
-        let touchdown_posture = self.gait.touchdown.reference(0.0).theta;
+        let touchdown_posture = self.gait.touchdown.position(0.0);
         let actions = self.supervisor.advance(&SupervisorInput {
             now_us: input.time_us,
             command: input.command,
@@ -737,12 +737,13 @@ impl Firmware {
         // this tracks θ̇_b^d exactly at the samples (docs/firmware.md §Control).
         let with_mean_accel = |g: GaitPhase, tau: f32| {
             let p = self.gait.phase(g);
-            let mut r = p.reference(tau);
-            let next = p.reference(tau + period);
-            for j in 0..JOINT_COUNT {
-                r.theta_ddot[j] = (next.theta_dot[j] - r.theta_dot[j]) / period;
+            let (theta, theta_dot) = p.position_and_rate(tau);
+            let next = p.rate(tau + period);
+            Reference {
+                theta,
+                theta_dot,
+                theta_ddot: core::array::from_fn(|j| (next[j] - theta_dot[j]) / period),
             }
-            r
         };
         match phase {
             Phase::StandUp => {

@@ -56,20 +56,42 @@ impl<S: Scalar> PhaseGait<S> {
 
     /// θ_b^d(t), θ̇_b^d(t), θ̈_b^d(t) by Horner's rule.
     pub fn reference(&self, t: S) -> Reference<S> {
-        let mut r = Reference {
-            theta: [S::ZERO; 3],
-            theta_dot: [S::ZERO; 3],
-            theta_ddot: [S::ZERO; 3],
-        };
-        let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
-        for (j, a) in self.coeffs.iter().enumerate() {
-            r.theta[j] = (((a[4] * t + a[3]) * t + a[2]) * t + a[1]) * t + a[0];
-            r.theta_dot[j] = ((four * a[4] * t + three * a[3]) * t + two * a[2]) * t + a[1];
-            r.theta_ddot[j] =
-                (S::from_f64(12.0) * a[4] * t + S::from_f64(6.0) * a[3]) * t + two * a[2];
+        let (theta, theta_dot) = self.position_and_rate(t);
+        let two = S::from_f64(2.0);
+        Reference {
+            theta,
+            theta_dot,
+            theta_ddot: core::array::from_fn(|j| {
+                let a = &self.coeffs[j];
+                (S::from_f64(12.0) * a[4] * t + S::from_f64(6.0) * a[3]) * t + two * a[2]
+            }),
         }
-        r
     }
+
+    /// θ_b^d(t) and θ̇_b^d(t) without θ̈_b^d, the same sums as [`Self::reference`]'s (the
+    /// firmware's law takes θ̈_b^d from two rates a period apart).
+    pub fn position_and_rate(&self, t: S) -> ([S; 3], [S; 3]) {
+        (self.position(t), self.rate(t))
+    }
+
+    /// θ_b^d(t) alone.
+    pub fn position(&self, t: S) -> [S; 3] {
+        core::array::from_fn(|j| position(&self.coeffs[j], t))
+    }
+
+    /// θ̇_b^d(t) alone.
+    pub fn rate(&self, t: S) -> [S; 3] {
+        let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
+        core::array::from_fn(|j| {
+            let a = &self.coeffs[j];
+            ((four * a[4] * t + three * a[3]) * t + two * a[2]) * t + a[1]
+        })
+    }
+}
+
+/// One joint's quartic (22) at t.
+fn position<S: Scalar>(a: &[S; 5], t: S) -> S {
+    (((a[4] * t + a[3]) * t + a[2]) * t + a[1]) * t + a[0]
 }
 
 /// A whole jump: the takeoff, flight and touchdown gaits and the schedule between them.
@@ -207,6 +229,30 @@ const fn scalars_f32(s: &[f64; 9]) -> [f32; 9] {
 #[cfg(test)]
 mod tests {
     use super::Gait;
+
+    /// The reference's derivatives against central differences of the quartic itself, and the
+    /// partial evaluations equal to the full one bit for bit (the law relies on both).
+    #[test]
+    fn the_reference_is_the_quartic_and_its_derivatives() {
+        let g = Gait::<f64>::table_ii();
+        let h = 1e-5;
+        for phase in [&g.takeoff, &g.flight] {
+            for k in 0..=15 {
+                let t = 0.01 * k as f64;
+                let r = phase.reference(t);
+                let (p, n) = (phase.reference(t + h), phase.reference(t - h));
+                for j in 0..3 {
+                    let rate = (p.theta[j] - n.theta[j]) / (2.0 * h);
+                    let accel = (p.theta_dot[j] - n.theta_dot[j]) / (2.0 * h);
+                    assert!((r.theta_dot[j] - rate).abs() < 1e-6 * (1.0 + rate.abs()));
+                    assert!((r.theta_ddot[j] - accel).abs() < 1e-5 * (1.0 + accel.abs()));
+                }
+                assert_eq!(phase.position_and_rate(t), (r.theta, r.theta_dot));
+                assert_eq!(phase.position(t), r.theta);
+                assert_eq!(phase.rate(t), r.theta_dot);
+            }
+        }
+    }
 
     #[test]
     fn the_compile_time_f32_gait_is_the_converted_table_ii() {
