@@ -73,6 +73,30 @@ impl TickCount {
     }
 }
 
+/// A board's 100 Hz tick: its timer's period flag, polled into a [`TickCount`] (every board
+/// implements `poll` and `count`; the waits are the same on all).
+pub trait TickSource {
+    /// The board's tick count.
+    fn count(&self) -> &TickCount;
+
+    /// Counts a timer period if its flag is set (and clears the flag); true if it was.
+    fn poll(&self) -> bool;
+
+    /// Blocks until the next tick, polling; true if more than one passed since the last
+    /// call (the last period overran).
+    fn wait_tick(&self) -> bool {
+        self.count().wait(|| {
+            self.poll();
+        })
+    }
+
+    /// Forgets the ticks not yet waited for (those that passed during start-up).
+    fn discard_ticks(&self) {
+        self.poll();
+        self.count().discard();
+    }
+}
+
 /// What the loop needs from the board besides the bus.
 pub trait Board {
     /// Blocks until the next 100 Hz tick; true if more than one passed since the last call

@@ -15,7 +15,7 @@
 // The synthetic-feedback image (`--features synthetic`) has no bus: its UART0 half is unused.
 #![cfg_attr(feature = "synthetic", allow(dead_code))]
 
-use brail_firmware::app::TickCount;
+use brail_firmware::app::{TickCount, TickSource};
 
 const PORTB: *mut u8 = 0x38 as *mut u8;
 const DDRB: *mut u8 = 0x37 as *mut u8;
@@ -147,24 +147,21 @@ impl TickClock {
         }
     }
 
+}
+
+impl TickSource for TickClock {
+    fn count(&self) -> &TickCount {
+        &self.count
+    }
+
     /// Counts a compare match if one is flagged.
-    fn poll(&self) {
-        if read(TIFR) & OCF1A != 0 {
+    fn poll(&self) -> bool {
+        let matched = read(TIFR) & OCF1A != 0;
+        if matched {
             write(TIFR, OCF1A); // cleared by writing one
             self.count.tick();
         }
-    }
-
-    /// Blocks until the next tick; true if more than one passed since the last call, i.e.
-    /// the last period overran.
-    pub fn wait_tick(&self) -> bool {
-        self.count.wait(|| self.poll())
-    }
-
-    /// Forgets the ticks not yet waited for (those that passed during start-up).
-    pub fn discard_ticks(&self) {
-        self.poll();
-        self.count.discard();
+        matched
     }
 }
 

@@ -37,6 +37,7 @@ pub extern "C" fn main() -> ! {
 #[cfg(feature = "synthetic")]
 #[no_mangle]
 pub extern "C" fn main() -> ! {
+    use brail_firmware::app::TickSource;
     use brail_firmware::io::{Command, PeriodInput, ServoFeedback, ServoReadings};
     board::init();
     let clock = board::TickClock::new();

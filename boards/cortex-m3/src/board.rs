@@ -23,7 +23,7 @@
 //! QEMU's virtual time and SysTick counts `calibrate()` ticks per 1e6 instructions (12 500
 //! measured, i.e. 12.5 MHz), so the 10 ms period is that many ticks × 10.
 
-use brail_firmware::app::TickCount;
+use brail_firmware::app::{TickCount, TickSource};
 use core::cell::Cell;
 
 /// PL011 registers (DDI 0183): data, flags. UARTn base = UART0 + n × 0x1000.
@@ -156,37 +156,6 @@ impl TickClock {
         }
     }
 
-    /// Counts a wrap if one is flagged; true if it did.
-    fn poll(&self) -> bool {
-        let wrapped = read(SYST_CSR) & CSR_COUNTFLAG != 0;
-        if wrapped {
-            self.count.tick();
-        }
-        wrapped
-    }
-
-    /// Sleeps (WFI) until the next tick; true if more than one passed since the last call.
-    /// Under QEMU's `-icount sleep=off` the sleep costs no host time: the virtual clock
-    /// jumps to the tick.
-    pub fn wait_tick(&self) -> bool {
-        self.count.wait(|| {
-            // Masked, so a wrap between the check and the WFI still wakes it (a pending
-            // exception ends WFI even while masked); the empty handler runs on unmasking.
-            cortex_m::interrupt::disable();
-            if !self.poll() {
-                cortex_m::asm::wfi();
-            }
-            // SAFETY: the only interrupt is the SysTick exception, whose handler is empty.
-            unsafe { cortex_m::interrupt::enable() };
-        })
-    }
-
-    /// Forgets the ticks not yet waited for (those that passed during start-up).
-    pub fn discard_ticks(&self) {
-        self.poll();
-        self.count.discard();
-    }
-
     /// SysTick ticks since start (wrapping): periods × (reload + 1) + the count within.
     pub fn now_ticks(&self) -> u32 {
         self.poll();
@@ -207,6 +176,37 @@ impl TickClock {
     /// Instructions in `ticks` SysTick ticks (1 ns each under `-icount shift=0`).
     pub fn instructions(&self, ticks: u32) -> u32 {
         (ticks as u64 * 1_000_000 / self.per_ms as u64) as u32
+    }
+}
+
+impl TickSource for TickClock {
+    fn count(&self) -> &TickCount {
+        &self.count
+    }
+
+    /// Counts a wrap if one is flagged; true if it did.
+    fn poll(&self) -> bool {
+        let wrapped = read(SYST_CSR) & CSR_COUNTFLAG != 0;
+        if wrapped {
+            self.count.tick();
+        }
+        wrapped
+    }
+
+    /// Sleeps (WFI) until the next tick; true if more than one passed since the last call.
+    /// Under QEMU's `-icount sleep=off` the sleep costs no host time: the virtual clock
+    /// jumps to the tick.
+    fn wait_tick(&self) -> bool {
+        self.count.wait(|| {
+            // Masked, so a wrap between the check and the WFI still wakes it (a pending
+            // exception ends WFI even while masked); the empty handler runs on unmasking.
+            cortex_m::interrupt::disable();
+            if !self.poll() {
+                cortex_m::asm::wfi();
+            }
+            // SAFETY: the only interrupt is the SysTick exception, whose handler is empty.
+            unsafe { cortex_m::interrupt::enable() };
+        })
     }
 }
 

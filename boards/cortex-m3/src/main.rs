@@ -11,7 +11,7 @@
 
 mod board;
 
-use brail_firmware::app;
+use brail_firmware::app::{self, TickSource};
 use brail_firmware::bus::{BusConfig, BusMaster};
 use core::cell::Cell;
 use cortex_m_rt::{entry, exception};

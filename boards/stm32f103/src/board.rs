@@ -15,7 +15,7 @@
 //!
 //! No interrupts: the tick and the UART flags are polled, as on the ATmega128.
 
-use brail_firmware::app::TickCount;
+use brail_firmware::app::{TickCount, TickSource};
 use stm32f1::stm32f103 as pac;
 
 /// SYSCLK after [`init`]: HSE 8 MHz × 9 (RM0008 §7.2 clock tree).
@@ -289,25 +289,22 @@ impl TickClock {
             count: TickCount::new(),
         }
     }
+}
+
+impl TickSource for TickClock {
+    fn count(&self) -> &TickCount {
+        &self.count
+    }
 
     /// Counts an update event if one is flagged (TIMx_SR UIF, §15.4.5; cleared by writing 0).
-    fn poll(&self) {
+    fn poll(&self) -> bool {
         let t = tim2();
-        if t.sr.read().uif().bit_is_set() {
+        let updated = t.sr.read().uif().bit_is_set();
+        if updated {
             t.sr.write(|w| w.uif().clear_bit());
             self.count.tick();
         }
-    }
-
-    /// Blocks until the next tick; true if more than one passed since the last call.
-    pub fn wait_tick(&self) -> bool {
-        self.count.wait(|| self.poll())
-    }
-
-    /// Forgets the ticks not yet waited for.
-    pub fn discard_ticks(&self) {
-        self.poll();
-        self.count.discard();
+        updated
     }
 }
 
