@@ -84,6 +84,43 @@ fn load(path: &Path) -> Capture {
     text::read(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// The jump's capture replayed through the firmware: every period comes back and the
+/// recomputed commands equal the logged ones (same code, same inputs); a missing file, a
+/// file with nothing decodable and a wrong or unknown format flag fail without a panic.
+#[test]
+fn capture_and_replay_round_trip() {
+    let (cap, jump) = hil_capture();
+    let out = dir("round-trip");
+    let r = replay(cap, &[], &out);
+    let s = &r["summary"];
+    assert_eq!(s["periods"], jump["bus"]["periods"]);
+    assert_eq!(s["divergences"], 0);
+    assert_eq!(s["checksum_errors"], 0);
+    assert!(s["phases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p == "Flight"));
+    let csv = std::fs::read_to_string(out.join("replay.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1 + s["periods"].as_u64().unwrap() as usize
+    );
+    let garbage = out.join("garbage.cap");
+    std::fs::write(&garbage, "not a capture\n").unwrap();
+    for args in [
+        vec!["replay", "/nonexistent/capture.cap"],
+        vec!["replay", garbage.to_str().unwrap()],
+        vec!["replay", cap.to_str().unwrap(), "--format", "sigrok"],
+        vec!["replay", cap.to_str().unwrap(), "--format", "nonsense"],
+    ] {
+        let o = brail(&args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 /// The logged telemetry is what the replay recomputes, record for record; a record altered
 /// in the file (θ1 estimate +0.01 rad, phase Fault, CRC redone) is seen in that period.
 #[test]
