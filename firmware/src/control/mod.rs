@@ -169,13 +169,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         let b = &self.bias;
         let held = heel_held && self.support == Support::Stance;
         let reduced = if held {
-            let mut reduced = *m;
-            for k in 0..4 {
-                reduced[0][k] = S::ZERO;
-                reduced[k][0] = S::ZERO;
-            }
-            reduced[0][0] = S::ONE;
-            linalg::Ldl4::factor(&reduced)
+            linalg::Ldl4::factor(&linalg::hold_first(m))
         } else {
             None
         };

@@ -50,8 +50,7 @@ impl<S: Scalar> Model<S> {
         cm_velocity: [S; 2],
     ) -> Option<ImpactResult<S>> {
         let p = self.pre_impact_momentum(cfg, theta_dot, cm_velocity);
-        let ms = self.stance_mass_matrix(cfg);
-        let theta_dot = linalg::solve_spd4(&ms, &p)?;
+        let theta_dot = linalg::solve_spd4(&self.stance_mass_matrix(cfg), &p)?;
         Some(ImpactResult {
             theta_dot,
             sigma: p[0],
@@ -72,13 +71,8 @@ impl<S: Scalar> Model<S> {
     ) -> Option<ImpactResult<S>> {
         let p = self.pre_impact_momentum(cfg, theta_dot, cm_velocity);
         let ms = self.stance_mass_matrix(cfg);
-        let mut reduced = ms;
-        for k in 0..4 {
-            reduced[0][k] = S::ZERO;
-            reduced[k][0] = S::ZERO;
-        }
-        reduced[0][0] = S::ONE;
-        let theta_dot = linalg::solve_spd4(&reduced, &[S::ZERO, p[1], p[2], p[3]])?;
+        let held = linalg::hold_first(&ms);
+        let theta_dot = linalg::solve_spd4(&held, &[S::ZERO, p[1], p[2], p[3]])?;
         let mut sigma = S::ZERO;
         for c in 1..4 {
             sigma += ms[0][c] * theta_dot[c];

@@ -65,3 +65,16 @@ impl<S: Scalar> Ldl4<S> {
 pub fn solve_spd4<S: Scalar>(m: &Mat4<S>, b: &Vec4<S>) -> Option<Vec4<S>> {
     Ldl4::factor(m).map(|f| f.solve(b))
 }
+
+/// M with its first coordinate held (θ̈1 = 0 or θ̇1 = 0 imposed): row and column 1 replaced
+/// by the identity's, so solving with a zero first right-hand side gives the other three
+/// coordinates of the constrained system M_bb x_b = b_b.
+pub fn hold_first<S: Scalar>(m: &Mat4<S>) -> Mat4<S> {
+    let mut held = *m;
+    for k in 0..4 {
+        held[0][k] = S::ZERO;
+        held[k][0] = S::ZERO;
+    }
+    held[0][0] = S::ONE;
+    held
+}
