@@ -144,32 +144,37 @@ impl<S: Scalar> Model<S> {
     /// `flight_mass_matrix(cfg)[0]` exactly (the rotors only add to the shape rows).
     pub fn first_mass_rows(&self, cfg: &Configuration<S>) -> (Vec4<S>, Vec4<S>) {
         let cos = Self::pair_cos(cfg);
-        // Row j of D, suffix-summed over k, is added into the column sums from j = 3 down:
-        // the same additions as `congruence_t`, without a copy of D or of its rows on the
-        // stack (the observer's deepest path).
-        let (mut ms, mut mf) = ([S::ZERO; 4], [S::ZERO; 4]);
+        (
+            Self::first_row(&self.a_stance, &cos),
+            Self::first_row(&self.a_flight, &cos),
+        )
+    }
+
+    /// Row 1 of M_s alone, equal to `first_mass_rows(cfg).0` (the observer's held heel needs
+    /// no more).
+    pub fn stance_first_row(&self, cfg: &Configuration<S>) -> Vec4<S> {
+        Self::first_row(&self.a_stance, &Self::pair_cos(cfg))
+    }
+
+    /// Row 1 of Tᵀ D T for D_jk = A_jk cos(q_j − q_k): row j of D, suffix-summed over k, is
+    /// added into the column sums from j = 3 down, the same additions as `congruence_t`,
+    /// without a copy of D or of its rows on the stack (the observer's deepest path).
+    fn first_row(a: &Mat4<S>, cos: &[S; 6]) -> Vec4<S> {
+        let mut row = [S::ZERO; 4];
         for j in (0..4).rev() {
-            let (mut ss, mut sf) = (S::ZERO, S::ZERO);
+            let mut s = S::ZERO;
             for k in (0..4).rev() {
-                let (ds, df) = if j == k {
-                    (self.a_stance[j][j], self.a_flight[j][j])
+                let d = if j == k {
+                    a[j][j]
                 } else {
                     let (lo, hi) = if j < k { (j, k) } else { (k, j) };
-                    let p = pair(lo, hi);
-                    (
-                        self.a_stance[lo][hi] * cos[p],
-                        self.a_flight[lo][hi] * cos[p],
-                    )
+                    a[lo][hi] * cos[pair(lo, hi)]
                 };
-                (ss, sf) = if k == 3 { (ds, df) } else { (ds + ss, df + sf) };
-                (ms[k], mf[k]) = if j == 3 {
-                    (ss, sf)
-                } else {
-                    (ss + ms[k], sf + mf[k])
-                };
+                s = if k == 3 { d } else { d + s };
+                row[k] = if j == 3 { s } else { s + row[k] };
             }
         }
-        (ms, mf)
+        row
     }
 
     /// M_f(θ_b), eq. (12).

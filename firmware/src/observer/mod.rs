@@ -322,7 +322,7 @@ impl Observer {
         let event = match self.mode {
             ContactMode::HeelDown if input.heel_load > self.config.heel_hold_load => {
                 // The ground is pushing: the foot stays flat (re-anchored).
-                end = Some(self.hold_heel(model, &input.theta1, &input.omega1));
+                self.hold_heel(model, &input.theta1, &input.omega1);
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp if self.liftoff_pending => {
@@ -331,7 +331,7 @@ impl Observer {
             }
             ContactMode::HeelUp if input.contact_hint => {
                 // A joint-velocity jump with the heel up: the heel struck the ground.
-                end = Some(self.hold_heel(model, &input.theta1, &input.omega1));
+                self.hold_heel(model, &input.theta1, &input.omega1);
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp => {
@@ -454,20 +454,16 @@ impl Observer {
         }
     }
 
-    /// Foot flat at a sample: θ1 = the static deflection, σ = M_s,1b θ̇_b. Returns the
-    /// sample's shape terms.
+    /// Foot flat at a sample: θ1 = the static deflection, σ = M_s,1b θ̇_b. Only M_s's first
+    /// row and x_CM0 are made, not the whole shape terms: a held heel is usually followed
+    /// by another, and the period after the last recomputes its start stage.
     #[inline(never)]
-    fn hold_heel(
-        &mut self,
-        model: &Model<f32>,
-        theta_b: &Shape,
-        omega_b: &Shape,
-    ) -> (Shape, ShapeTerms) {
-        let t = shape_terms(model, theta_b);
-        self.theta1 = deflection(model, t.x0);
-        self.momentum = constraint_sigma(&t.ms, omega_b);
+    fn hold_heel(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
+        let cfg = Configuration::of_shape(theta_b);
+        let x0 = model.center_of_mass(&cfg)[0];
+        self.theta1 = deflection(model, x0);
+        self.momentum = constraint_sigma(&model.stance_first_row(&cfg), omega_b);
         self.mode = ContactMode::HeelDown;
-        (*theta_b, t)
     }
 
     /// The stage of the path at `s`; at the period's start, the previous step's sample
