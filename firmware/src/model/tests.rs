@@ -279,6 +279,7 @@ proptest! {
         let (ms, mf) = m.first_mass_rows(&cfg);
         prop_assert_eq!(ms, m.stance_mass_matrix(&cfg)[0]);
         prop_assert_eq!(mf, m.flight_mass_matrix(&cfg)[0]);
+        prop_assert_eq!(m.stance_first_row(&cfg), ms);
     }
 
     /// The mass matrices' streamed Tᵀ D T is the two-step one's, bit for bit (f32).
