@@ -66,23 +66,37 @@ const CF: [f32; 4] = [-0.5, 4.166_662_3e-2, -1.388_676_4e-3, 2.439_045e-5];
 /// NaN for |x| > 1e4 or NaN x.
 pub fn sin_cos_f32(x: f32) -> (f32, f32) {
     // |x| ≤ limit, false for NaN: compare the magnitude bits (no float compare call on AVR).
-    if x.to_bits() & 0x7fff_ffff > FAST_LIMIT_F32.to_bits() {
+    let magnitude = x.to_bits() & 0x7fff_ffff;
+    if magnitude > FAST_LIMIT_F32.to_bits() {
         return (f32::NAN, f32::NAN);
+    }
+    if magnitude < NO_REDUCTION_F32.to_bits() {
+        // k = 0: the reduction would give r = x exactly (the foot angle θ1 is always here).
+        return kernels_f32(x);
     }
     let shifted = x * core::f32::consts::FRAC_2_PI + ROUNDER_F32;
     // The low mantissa bits of `shifted` hold k = round(2x/π) (two's complement mod 4).
     let quadrant = shifted.to_bits() & 3;
     let k = shifted - ROUNDER_F32;
-    let r = (x - k * PIO2F_HI) - k * PIO2F_LO;
-    let z = r * r;
-    let s = r + r * z * (SF[0] + z * (SF[1] + z * (SF[2] + z * SF[3])));
-    let c = 1.0 + z * (CF[0] + z * (CF[1] + z * (CF[2] + z * CF[3])));
+    let (s, c) = kernels_f32((x - k * PIO2F_HI) - k * PIO2F_LO);
     match quadrant {
         0 => (s, c),
         1 => (c, -s),
         2 => (-s, -c),
         _ => (-c, s),
     }
+}
+
+/// Below this |x| rounds 2x/π to k = 0 (π/4 is 0.785398…).
+const NO_REDUCTION_F32: f32 = 0.785;
+
+/// The minimax kernels on the reduced argument r ∈ [−π/4, π/4].
+#[inline(always)]
+fn kernels_f32(r: f32) -> (f32, f32) {
+    let z = r * r;
+    let s = r + r * z * (SF[0] + z * (SF[1] + z * (SF[2] + z * SF[3])));
+    let c = 1.0 + z * (CF[0] + z * (CF[1] + z * (CF[2] + z * CF[3])));
+    (s, c)
 }
 
 /// √x in single precision without libm's `sqrtf`, whose 256-byte reciprocal-square-root table
