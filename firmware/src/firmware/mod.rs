@@ -803,9 +803,12 @@ impl Firmware {
         limits: &[f32; JOINT_COUNT],
     ) -> LawResult {
         let (reference, gains, support) = self.reference(phase, now_us);
-        let theta = [self.observer.theta1, theta_b[0], theta_b[1], theta_b[2]];
+        let cfg = self
+            .observer
+            .shape_configuration(theta_b)
+            .with_foot(self.observer.theta1);
+        let theta = cfg.theta;
         let theta_dot = [self.observer.theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
-        let cfg = Configuration::new(&theta);
         let dynamics = PhaseDynamics::new(&self.model, support, &cfg, &theta_dot);
         let a_b = control::shape_acceleration(&theta, &theta_dot, &reference, &gains);
         let heel_held = support == Support::Stance && self.observer.mode == ContactMode::HeelDown;

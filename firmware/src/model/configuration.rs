@@ -4,7 +4,8 @@ use super::{Scalar, Vec4};
 
 /// The trigonometry of a posture: four `sin_cos` calls (one per absolute angle q_i); the
 /// differences cos(q_j − q_k), sin(q_j − q_k) then follow by angle subtraction.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Configuration<S> {
     /// θ as given.
     pub theta: Vec4<S>,
@@ -43,6 +44,27 @@ impl<S: Scalar> Configuration<S> {
         }
         Configuration {
             theta: [S::ZERO, theta_b[0], theta_b[1], theta_b[2]],
+            sin_q,
+            cos_q,
+        }
+    }
+
+    /// This shape configuration (θ1 = 0, from [`Self::of_shape`]) turned by a foot angle θ1:
+    /// every absolute angle gains θ1, so one `sin_cos` and three rotations replace
+    /// `new(&[θ1, θ_b])`'s four calls (equal to it within a few ulp).
+    pub fn with_foot(&self, theta1: S) -> Self {
+        let (s1, c1) = theta1.sin_cos();
+        let mut sin_q = [s1, S::ZERO, S::ZERO, S::ZERO];
+        let mut cos_q = [c1, S::ONE, S::ONE, S::ONE];
+        for i in 1..4 {
+            let (s, c) = (self.sin_q[i], self.cos_q[i]);
+            sin_q[i] = s * c1 + c * s1;
+            cos_q[i] = c * c1 - s * s1;
+        }
+        let mut theta = self.theta;
+        theta[0] = theta1;
+        Configuration {
+            theta,
             sin_q,
             cos_q,
         }

@@ -282,6 +282,21 @@ proptest! {
         prop_assert_eq!(m.stance_first_row(&cfg), ms);
     }
 
+    /// The shape's configuration turned by θ1 is the direct one to a few ulp (f32), and keeps
+    /// θ as given.
+    #[test]
+    fn a_shape_turned_by_the_foot_angle_is_the_direct_configuration(
+        t1 in -0.5f32..0.5, t2 in 1.8f32..3.2, t3 in -2.8f32..-0.5, t4 in 0.2f32..1.3,
+    ) {
+        let direct = Configuration::new(&[t1, t2, t3, t4]);
+        let turned = Configuration::of_shape(&[t2, t3, t4]).with_foot(t1);
+        prop_assert_eq!(turned.theta, direct.theta);
+        for i in 0..4 {
+            prop_assert!((turned.sin_q[i] - direct.sin_q[i]).abs() < 5e-7);
+            prop_assert!((turned.cos_q[i] - direct.cos_q[i]).abs() < 5e-7);
+        }
+    }
+
     /// The mass matrices' streamed Tᵀ D T is the two-step one's, bit for bit (f32).
     #[test]
     fn streamed_congruence_equals_the_two_step_one(

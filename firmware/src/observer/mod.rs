@@ -159,9 +159,21 @@ pub struct Observer {
     /// The flight phase began but the toe has not left the ground yet: the stance dynamics
     /// run on until the pinned-toe CM would fall faster than gravity (`liftoff_periods`).
     pub liftoff_pending: bool,
-    /// The shape terms at the latest sample's θ_b when the step computed them: the next
-    /// period's stance interval starts there (bit-identical, one evaluation fewer).
-    sample_terms: Option<(Shape, ShapeTerms)>,
+    /// What the step computed at the latest sample's θ_b, for use after it.
+    sample: Sample,
+}
+
+/// The latest sample's θ_b and what the step computed there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+enum Sample {
+    None,
+    /// The shape terms: the next period's stance interval starts there (bit-identical, one
+    /// evaluation fewer).
+    Terms(Shape, ShapeTerms),
+    /// A held heel's shape configuration: the law's configuration turns it by θ1
+    /// ([`Observer::shape_configuration`]).
+    Held(Configuration<f32>),
 }
 
 /// Per-shape quantities with θ1 = 0: row 1 of M_s and M_f, and the two-link CM (29).
@@ -235,7 +247,7 @@ impl Observer {
             clamped: false,
             flight_time: 0.0,
             liftoff_pending: false,
-            sample_terms: None,
+            sample: Sample::None,
         }
     }
 
@@ -464,6 +476,15 @@ impl Observer {
         self.theta1 = deflection(model, x0);
         self.momentum = constraint_sigma(&model.stance_first_row(&cfg), omega_b);
         self.mode = ContactMode::HeelDown;
+        self.sample = Sample::Held(cfg);
+    }
+
+    /// [`Configuration::of_shape`] at θ_b, from the step when it made it there.
+    pub fn shape_configuration(&self, theta_b: &Shape) -> Configuration<f32> {
+        match self.sample {
+            Sample::Held(cfg) if cfg.theta[1..] == theta_b[..] => cfg,
+            _ => Configuration::of_shape(theta_b),
+        }
     }
 
     /// The stage of the path at `s`; at the period's start, the previous step's sample
@@ -472,8 +493,8 @@ impl Observer {
     #[inline(always)] // a frame of its own would deepen the stance path's stack
     fn stage(&self, model: &Model<f32>, path: &ShapePath, s: f32) -> Stage {
         let (tb, wb) = path.at(s);
-        match self.sample_terms {
-            Some((tb0, t)) if s == 0.0 && tb0 == tb => (t, wb, tb),
+        match self.sample {
+            Sample::Terms(tb0, t) if s == 0.0 && tb0 == tb => (t, wb, tb),
             _ => (shape_terms(model, &tb), wb, tb),
         }
     }
@@ -500,7 +521,13 @@ impl Observer {
                 clamped = true;
             }
         }
-        self.sample_terms = known;
+        // A held heel's configuration depends on θ_b alone: one from an earlier step is still
+        // right at its θ_b, and the key decides.
+        if let Some((tb, t)) = known {
+            self.sample = Sample::Terms(tb, t);
+        } else if !matches!(self.sample, Sample::Held(_)) {
+            self.sample = Sample::None;
+        }
         let rate = match (self.mode, known) {
             (ContactMode::HeelUp, Some((tb, t))) if tb == *theta_b => {
                 row_rate(&t.ms, self.momentum, omega_b)
