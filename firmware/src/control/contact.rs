@@ -40,7 +40,7 @@ pub fn toe_reaction(
     a_b: &[f32; 3],
     heel_held: bool,
 ) -> [f32; 2] {
-    ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held).at(a_b)
+    ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b).at(a_b)
 }
 
 /// F = f + G a_b.
@@ -62,9 +62,10 @@ impl Affine {
     }
 }
 
-/// [`toe_reaction`] of one state as a function of a_b: θ̈1, a_CM and the heel force are
-/// affine in a_b on each side of the held heel's switch (τ1 = 0), so the state's terms are
-/// computed once and each a_b costs a few multiply-adds (the contact limit evaluates three).
+/// [`toe_reaction`] of one state as a function of a_b on the segment from 0 to a given
+/// a_b^max: θ̈1, a_CM and the heel force are affine in a_b on each side of the held heel's
+/// switch (τ1 = 0), so the state's terms are computed once and each a_b costs a few
+/// multiply-adds (the contact limit evaluates three, all on that segment).
 #[derive(Clone, Copy, Debug)]
 pub struct ToeReaction {
     heel_held: bool,
@@ -73,7 +74,9 @@ pub struct ToeReaction {
     /// The heel pushing: θ̈1 = 0, the heel force τ1/(d1 cos θ1).
     pushing: Affine,
     /// The heel free (up, or it would pull): θ̈1 = −(b_1 + M_1b a_b)/M_11, no heel force.
-    free: Affine,
+    /// Not made when the held heel pushes at both ends of the segment: τ1 is affine, so it
+    /// pushes all along it (standing, the usual case).
+    free: Option<Affine>,
 }
 
 impl ToeReaction {
@@ -83,6 +86,7 @@ impl ToeReaction {
         cfg: &Configuration<f32>,
         theta_dot: &Vec4<f32>,
         heel_held: bool,
+        segment_end: &[f32; 3],
     ) -> Self {
         let (v, jac) = model.cm_acceleration_affine(cfg, theta_dot);
         let m = model.mass;
@@ -92,7 +96,6 @@ impl ToeReaction {
         let d1 = model.params.links[0].length;
         let c1 = cfg.cos_q[0];
         let per_tau1 = if c1 > 0.0 { 1.0 / (d1 * c1) } else { 0.0 };
-        let inv_m11 = 1.0 / row[0];
         let lift = [m * v[0], m * (v[1] + model.params.gravity)];
         let pushing = Affine {
             f: [lift[0], lift[1] - b1 * per_tau1],
@@ -101,33 +104,41 @@ impl ToeReaction {
                 core::array::from_fn(|j| m * jac[1][j + 1] - m_1b[j] * per_tau1),
             ],
         };
-        let free = Affine {
-            f: core::array::from_fn(|r| lift[r] - m * jac[r][0] * b1 * inv_m11),
-            g: core::array::from_fn(|r| {
-                core::array::from_fn(|j| m * (jac[r][j + 1] - jac[r][0] * m_1b[j] * inv_m11))
-            }),
-        };
+        let tau1 = (b1, m_1b);
+        let pushes = |a_b: &[f32; 3]| heel_held && held_torque(&tau1, a_b) > 0.0;
+        let free = (!pushes(&[0.0; 3]) || !pushes(segment_end)).then(|| {
+            let inv_m11 = 1.0 / row[0];
+            Affine {
+                f: core::array::from_fn(|r| lift[r] - m * jac[r][0] * b1 * inv_m11),
+                g: core::array::from_fn(|r| {
+                    core::array::from_fn(|j| m * (jac[r][j + 1] - jac[r][0] * m_1b[j] * inv_m11))
+                }),
+            }
+        });
         ToeReaction {
             heel_held,
-            tau1: (b1, m_1b),
+            tau1,
             pushing,
             free,
         }
     }
 
-    /// The toe reaction at `a_b`.
+    /// The toe reaction at `a_b` (on the segment given to [`Self::new`]).
     pub fn at(&self, a_b: &[f32; 3]) -> [f32; 2] {
-        let (b1, m_1b) = &self.tau1;
-        let mut tau1 = *b1;
-        for j in 0..3 {
-            tau1 += m_1b[j] * a_b[j];
-        }
-        if self.heel_held && tau1 > 0.0 {
-            self.pushing.at(a_b)
-        } else {
-            self.free.at(a_b)
+        match &self.free {
+            Some(free) if !(self.heel_held && held_torque(&self.tau1, a_b) > 0.0) => free.at(a_b),
+            _ => self.pushing.at(a_b),
         }
     }
+}
+
+/// τ1 = b_1 + M_1b a_b of the held heel.
+fn held_torque((b1, m_1b): &(f32, [f32; 3]), a_b: &[f32; 3]) -> f32 {
+    let mut tau1 = *b1;
+    for j in 0..3 {
+        tau1 += m_1b[j] * a_b[j];
+    }
+    tau1
 }
 
 /// The largest α ∈ [0, 1] with c0 + α (c1 − c0) ≥ 0 (0 if even c0 fails).
@@ -153,7 +164,7 @@ pub fn limit_for_contact(
     heel_held: bool,
     limits: &ContactLimits,
 ) -> ([f32; 3], f32) {
-    let reaction = ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held);
+    let reaction = ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b);
     let f0 = reaction.at(&[0.0; 3]);
     let f1 = reaction.at(a_b);
     let weight = model.mass * model.params.gravity;
