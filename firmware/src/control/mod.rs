@@ -169,7 +169,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         let b = &self.bias;
         let held = heel_held && self.support == Support::Stance;
         let reduced = if held {
-            linalg::Ldl4::factor(&linalg::hold_first(m))
+            linalg::Ldl4::factor_held(m)
         } else {
             None
         };

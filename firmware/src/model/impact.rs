@@ -71,8 +71,7 @@ impl<S: Scalar> Model<S> {
     ) -> Option<ImpactResult<S>> {
         let p = self.pre_impact_momentum(cfg, theta_dot, cm_velocity);
         let ms = self.stance_mass_matrix(cfg);
-        let held = linalg::hold_first(&ms);
-        let theta_dot = linalg::solve_spd4(&held, &[S::ZERO, p[1], p[2], p[3]])?;
+        let theta_dot = linalg::Ldl4::factor_held(&ms)?.solve(&[S::ZERO, p[1], p[2], p[3]]);
         let mut sigma = S::ZERO;
         for c in 1..4 {
             sigma += ms[0][c] * theta_dot[c];

@@ -297,6 +297,26 @@ proptest! {
         }
     }
 
+    /// The held factors solve like the factors of M with row and column 1 made the identity's,
+    /// bit for bit (f32), on M_s of any posture.
+    #[test]
+    fn held_factors_solve_the_held_matrix(
+        t2 in 1.8f32..3.2, t3 in -2.8f32..-0.5, t4 in 0.2f32..1.3,
+        b in prop::array::uniform3(-50.0f32..50.0),
+    ) {
+        let m = Model::new(&Params::<f32>::table_i());
+        let ms = m.stance_mass_matrix(&Configuration::of_shape(&[t2, t3, t4]));
+        let mut held = ms;
+        for k in 0..4 {
+            held[0][k] = 0.0;
+            held[k][0] = 0.0;
+        }
+        held[0][0] = 1.0;
+        let rhs = [0.0, b[0], b[1], b[2]];
+        let want = linalg::solve_spd4(&held, &rhs).unwrap();
+        prop_assert_eq!(linalg::Ldl4::factor_held(&ms).unwrap().solve(&rhs), want);
+    }
+
     /// The mass matrices' streamed Tᵀ D T is the two-step one's, bit for bit (f32).
     #[test]
     fn streamed_congruence_equals_the_two_step_one(
