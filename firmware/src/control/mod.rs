@@ -88,20 +88,48 @@ impl<S: Scalar> PhaseDynamics<S> {
         cfg: &Configuration<S>,
         theta_dot: &Vec4<S>,
     ) -> Self {
-        let (mass, bias) = match support {
-            Support::Stance => (
-                model.stance_mass_matrix(cfg),
-                model.stance_bias(cfg, theta_dot),
-            ),
-            Support::Flight => (
-                model.flight_mass_matrix(cfg),
-                model.flight_bias(cfg, theta_dot),
-            ),
-        };
+        Self::from_mass(
+            model,
+            support,
+            Self::mass_of(model, support, cfg),
+            cfg,
+            theta_dot,
+        )
+    }
+
+    /// M of the phase (it depends on the shape alone: `cfg` may be the shape's, θ1 = 0).
+    pub fn mass_of(model: &Model<S>, support: Support, cfg: &Configuration<S>) -> Mat4<S> {
+        match support {
+            Support::Stance => model.stance_mass_matrix(cfg),
+            Support::Flight => model.flight_mass_matrix(cfg),
+        }
+    }
+
+    /// [`Self::new`] with M given (made once for the shape and shared).
+    pub fn from_mass(
+        model: &Model<S>,
+        support: Support,
+        mass: Mat4<S>,
+        cfg: &Configuration<S>,
+        theta_dot: &Vec4<S>,
+    ) -> Self {
         PhaseDynamics {
             support,
             mass,
-            bias,
+            bias: Self::bias_of(model, support, cfg, theta_dot),
+        }
+    }
+
+    /// The bias of the phase: V + G in stance, V_f in flight.
+    fn bias_of(
+        model: &Model<S>,
+        support: Support,
+        cfg: &Configuration<S>,
+        theta_dot: &Vec4<S>,
+    ) -> Vec4<S> {
+        match support {
+            Support::Stance => model.stance_bias(cfg, theta_dot),
+            Support::Flight => model.flight_bias(cfg, theta_dot),
         }
     }
 
@@ -113,10 +141,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         cfg: &Configuration<S>,
         theta_dot: &Vec4<S>,
     ) -> Self {
-        let bias = match self.support {
-            Support::Stance => model.stance_bias(cfg, theta_dot),
-            Support::Flight => model.flight_bias(cfg, theta_dot),
-        };
+        let bias = Self::bias_of(model, self.support, cfg, theta_dot);
         PhaseDynamics { bias, ..*self }
     }
 

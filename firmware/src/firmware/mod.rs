@@ -793,6 +793,28 @@ impl Firmware {
         }
     }
 
+    /// The law's configuration and dynamics at (θ1, θ_b). M depends on the shape alone: it is
+    /// made from the shape's configuration (or taken from the observer's held heel, the same
+    /// values), the rest at θ1. Out of line: the shape's temporaries stay out of the law's
+    /// frame, which is on the ATmega128's deepest stack path.
+    #[inline(never)]
+    fn law_dynamics(
+        &self,
+        support: Support,
+        theta_b: &[f32; JOINT_COUNT],
+        theta_dot: &[f32; 4],
+    ) -> (Configuration<f32>, PhaseDynamics<f32>) {
+        let shape = self.observer.shape_configuration(theta_b);
+        let held = match support {
+            Support::Stance => self.observer.held_mass(theta_b),
+            Support::Flight => None,
+        };
+        let mass = held.unwrap_or_else(|| PhaseDynamics::mass_of(&self.model, support, &shape));
+        let cfg = shape.with_foot(self.observer.theta1);
+        let dynamics = PhaseDynamics::from_mass(&self.model, support, mass, &cfg, theta_dot);
+        (cfg, dynamics)
+    }
+
     #[inline(never)]
     fn law(
         &self,
@@ -803,20 +825,16 @@ impl Firmware {
         limits: &[f32; JOINT_COUNT],
     ) -> LawResult {
         let (reference, gains, support) = self.reference(phase, now_us);
-        let cfg = self
-            .observer
-            .shape_configuration(theta_b)
-            .with_foot(self.observer.theta1);
-        let theta = cfg.theta;
         let theta_dot = [self.observer.theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
-        let dynamics = PhaseDynamics::new(&self.model, support, &cfg, &theta_dot);
-        let a_b = control::shape_acceleration(&theta, &theta_dot, &reference, &gains);
+        let at = self.law_dynamics(support, theta_b, &theta_dot);
+        let (cfg, dynamics) = (&at.0, &at.1);
+        let a_b = control::shape_acceleration(&cfg.theta, &theta_dot, &reference, &gains);
         let heel_held = support == Support::Stance && self.observer.mode == ContactMode::HeelDown;
         let (a_b, contact_alpha) = match (&self.config.contact_limits, support) {
             (Some(limits), Support::Stance) => control::limit_for_contact(
                 &self.model,
-                &dynamics,
-                &cfg,
+                dynamics,
+                cfg,
                 &theta_dot,
                 &a_b,
                 heel_held,

@@ -27,7 +27,7 @@ mod path;
 pub use path::ShapePath;
 
 use crate::joints::JOINT_COUNT;
-use crate::model::{Configuration, Model, Vec4};
+use crate::model::{Configuration, Mat4, Model, Vec4};
 
 type Shape = [f32; JOINT_COUNT];
 
@@ -171,9 +171,63 @@ enum Sample {
     /// The shape terms: the next period's stance interval starts there (bit-identical, one
     /// evaluation fewer).
     Terms(Shape, ShapeTerms),
-    /// A held heel's shape configuration: the law's configuration turns it by θ1
-    /// ([`Observer::shape_configuration`]).
-    Held(Configuration<f32>),
+    /// A held heel's shape: the law's configuration turns it by θ1 and takes its M_s
+    /// ([`Observer::shape_configuration`], [`Observer::held_mass`]).
+    Held(HeldShape),
+}
+
+/// [`Configuration::of_shape`] and M_s at a held heel's θ_b, packed (the observer is in the
+/// ATmega128's static RAM): the shape angles' sines and cosines, M_s's upper triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+struct HeldShape {
+    theta_b: Shape,
+    sin_q: Shape,
+    cos_q: Shape,
+    ms: [f32; 10],
+}
+
+impl HeldShape {
+    fn new(cfg: &Configuration<f32>, ms: &Mat4<f32>) -> Self {
+        let mut upper = [0.0; 10];
+        let mut n = 0;
+        for r in 0..4 {
+            for c in r..4 {
+                upper[n] = ms[r][c];
+                n += 1;
+            }
+        }
+        let tail = |v: &Vec4<f32>| [v[1], v[2], v[3]];
+        HeldShape {
+            theta_b: tail(&cfg.theta),
+            sin_q: tail(&cfg.sin_q),
+            cos_q: tail(&cfg.cos_q),
+            ms: upper,
+        }
+    }
+
+    /// The configuration it was made from, bit for bit (q1 = 0: sin 0, cos 1).
+    fn configuration(&self) -> Configuration<f32> {
+        let (t, s, c) = (&self.theta_b, &self.sin_q, &self.cos_q);
+        Configuration {
+            theta: [0.0, t[0], t[1], t[2]],
+            sin_q: [0.0, s[0], s[1], s[2]],
+            cos_q: [1.0, c[0], c[1], c[2]],
+        }
+    }
+
+    fn mass(&self) -> Mat4<f32> {
+        let mut m = [[0.0; 4]; 4];
+        let mut n = 0;
+        for r in 0..4 {
+            for c in r..4 {
+                m[r][c] = self.ms[n];
+                m[c][r] = self.ms[n];
+                n += 1;
+            }
+        }
+        m
+    }
 }
 
 /// Per-shape quantities with θ1 = 0: row 1 of M_s and M_f, and the two-link CM (29).
@@ -473,17 +527,27 @@ impl Observer {
     fn hold_heel(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
         let cfg = Configuration::of_shape(theta_b);
         let x0 = model.center_of_mass(&cfg)[0];
+        let ms = model.stance_mass_matrix(&cfg);
         self.theta1 = deflection(model, x0);
-        self.momentum = constraint_sigma(&model.stance_first_row(&cfg), omega_b);
+        self.momentum = constraint_sigma(&ms[0], omega_b);
         self.mode = ContactMode::HeelDown;
-        self.sample = Sample::Held(cfg);
+        self.sample = Sample::Held(HeldShape::new(&cfg, &ms));
     }
 
     /// [`Configuration::of_shape`] at θ_b, from the step when it made it there.
     pub fn shape_configuration(&self, theta_b: &Shape) -> Configuration<f32> {
-        match self.sample {
-            Sample::Held(cfg) if cfg.theta[1..] == theta_b[..] => cfg,
+        match &self.sample {
+            Sample::Held(h) if h.theta_b == *theta_b => h.configuration(),
             _ => Configuration::of_shape(theta_b),
+        }
+    }
+
+    /// M_s at θ_b (`stance_mass_matrix` of the shape's configuration), when the step made
+    /// it there (a held heel).
+    pub fn held_mass(&self, theta_b: &Shape) -> Option<Mat4<f32>> {
+        match &self.sample {
+            Sample::Held(h) if h.theta_b == *theta_b => Some(h.mass()),
+            _ => None,
         }
     }
 
