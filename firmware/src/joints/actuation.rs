@@ -108,13 +108,27 @@ pub fn wheel_commands(
     tau: &[f32; JOINT_COUNT],
     volts: &[f32; SERVO_COUNT],
 ) -> [u16; SERVO_COUNT] {
+    // The fraction in the joint's frame, per joint and voltage: a joint's two servos usually
+    // report the same voltage and share the divide (~480 cycles on the ATmega128); the sign
+    // flip into a servo's frame is exact, so this is bit for bit the per-servo quotient.
+    let mut joint_fraction: [Option<(f32, f32)>; JOINT_COUNT] = [None; JOINT_COUNT];
     core::array::from_fn(|i| {
         let cal = &table[i];
-        let stall = actuation.stall.at(volts[i]);
-        if !(stall > 0.0) {
-            return 0;
-        }
-        let servo_torque = cal.to_joint(0.5 * tau[cal.joint.index()]);
-        units::fraction_to_wheel_command(servo_torque / stall)
+        let j = cal.joint.index();
+        let fraction = match joint_fraction[j] {
+            Some((v, f)) if v.to_bits() == volts[i].to_bits() => f,
+            _ => {
+                let stall = actuation.stall.at(volts[i]);
+                // No stall torque (an unknown voltage): NaN, which encodes as stop.
+                let f = if stall > 0.0 {
+                    0.5 * tau[j] / stall
+                } else {
+                    f32::NAN
+                };
+                joint_fraction[j] = Some((volts[i], f));
+                f
+            }
+        };
+        units::fraction_to_wheel_command(cal.to_joint(fraction))
     })
 }

@@ -235,6 +235,19 @@ fn wheel_commands_split_the_torque_and_compensate_the_voltage() {
     }
     // Mirrored servos get opposite directions (bit 10).
     assert_ne!(at18[0] & 0x400, at18[1] & 0x400);
+    // Each servo is compensated for its own voltage, also when a joint's two differ.
+    let mixed = [18.0, 15.0, 15.0, 18.0, 18.0, 0.0];
+    let w = wheel_commands(&CALIBRATION, &a, &tau, &mixed);
+    for i in 0..6 {
+        let want = if mixed[i] == 18.0 {
+            at18[i]
+        } else if mixed[i] == 15.0 {
+            at15[i]
+        } else {
+            0
+        };
+        assert_eq!(w[i], want, "servo {i} at {} V", mixed[i]);
+    }
 }
 
 #[test]
