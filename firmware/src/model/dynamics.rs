@@ -150,12 +150,6 @@ impl<S: Scalar> Model<S> {
         )
     }
 
-    /// Row 1 of M_s alone, equal to `first_mass_rows(cfg).0` (the observer's held heel needs
-    /// no more).
-    pub fn stance_first_row(&self, cfg: &Configuration<S>) -> Vec4<S> {
-        Self::first_row(&self.a_stance, &Self::pair_cos(cfg))
-    }
-
     /// Row 1 of Tᵀ D T for D_jk = A_jk cos(q_j − q_k): row j of D, suffix-summed over k, is
     /// added into the column sums from j = 3 down, the same additions as `congruence_t`,
     /// without a copy of D or of its rows on the stack (the observer's deepest path).

@@ -279,7 +279,6 @@ proptest! {
         let (ms, mf) = m.first_mass_rows(&cfg);
         prop_assert_eq!(ms, m.stance_mass_matrix(&cfg)[0]);
         prop_assert_eq!(mf, m.flight_mass_matrix(&cfg)[0]);
-        prop_assert_eq!(m.stance_first_row(&cfg), ms);
     }
 
     /// The shape's configuration turned by θ1 is the direct one to a few ulp (f32), and keeps

@@ -520,9 +520,10 @@ impl Observer {
         }
     }
 
-    /// Foot flat at a sample: θ1 = the static deflection, σ = M_s,1b θ̇_b. Only M_s's first
-    /// row and x_CM0 are made, not the whole shape terms: a held heel is usually followed
-    /// by another, and the period after the last recomputes its start stage.
+    /// Foot flat at a sample: θ1 = the static deflection, σ = M_s,1b θ̇_b. Makes M_s whole
+    /// (the law takes it, [`Self::held_mass`]) and x_CM0, not the shape terms with M_f's row:
+    /// a held heel is usually followed by another, and the period after the last recomputes
+    /// its start stage.
     #[inline(never)]
     fn hold_heel(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
         let cfg = Configuration::of_shape(theta_b);
