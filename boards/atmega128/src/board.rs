@@ -89,14 +89,16 @@ pub fn init() {
     write(DDRB, read(DDRB) | TIMING_BIT);
     write(DDRE, read(DDRE) | TX_ENABLE | RX_ENABLE);
     listen();
-    for (ubrrh, ubrrl, a, b, c, baud) in [
-        (UBRR0H, UBRR0L, UCSR0A, UCSR0B, UCSR0C, 1_000_000),
-        (UBRR1H, UBRR1L, UCSR1A, UCSR1B, UCSR1C, 1_000_000),
+    // The baud registers as constants: computed at run time they linked a 1.1 KB u32 divide.
+    const BUS: u16 = ubrr_double_speed(1_000_000);
+    const TELEMETRY: u16 = ubrr_double_speed(1_000_000);
+    for (ubrrh, ubrrl, a, b, c, v) in [
+        (UBRR0H, UBRR0L, UCSR0A, UCSR0B, UCSR0C, BUS),
+        (UBRR1H, UBRR1L, UCSR1A, UCSR1B, UCSR1C, TELEMETRY),
     ] {
         // U2X before the baud registers: the rate is the pair, and simavr takes the
         // speed-doubling bit only at a UBRRnL write.
         write(a, U2X);
-        let v = ubrr_double_speed(baud);
         write(ubrrh, (v >> 8) as u8);
         write(ubrrl, v as u8);
         write(c, UCSZ_8BIT);
