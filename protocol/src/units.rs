@@ -183,7 +183,9 @@ pub fn rad_s_to_moving_speed(rad_s: f32) -> u16 {
 /// Present Load → signed fraction of the maximum torque (CCW positive), ±(raw & 1023)/1023.
 /// \[EM\] *Present Load*: "the unit is about 0.1% … 512 … about 50% of the maximum torque".
 pub fn load_to_fraction(raw: u16) -> f32 {
-    signed_magnitude(raw) as f32 / MAGNITUDE_MAX as f32
+    // A multiply by the reciprocal: a divide is ~480 cycles on the ATmega128, six a period.
+    const PER_UNIT: f32 = 1.0 / MAGNITUDE_MAX as f32;
+    signed_magnitude(raw) as f32 * PER_UNIT
 }
 
 /// Signed fraction of the maximum torque (CCW positive) → Present Load format, quantised to

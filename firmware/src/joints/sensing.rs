@@ -307,6 +307,9 @@ impl Sensing {
             measured: [false; JOINT_COUNT],
         };
         let mut leg_fault = false;
+        // Each servo saturates in its own frame; the joint register is trusted only if none
+        // of its servos is saturated.
+        let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;
         for j in 0..JOINT_COUNT {
             // The servos of joint j that answered.
             let mut n = 0u8;
@@ -382,9 +385,6 @@ impl Sensing {
             let theta = angle_sum * inv_n;
             let reg = rate_sum * inv_n;
             sample.sample_time[j] = time_sum as f32 * inv_n * 1e-6;
-            // Each servo saturates in its own frame; the joint register is trusted only if
-            // none of its servos is saturated.
-            let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;
             // The mean rate over the period (Δθ/dt), when the previous sample measured j.
             let mean = match &self.prev {
                 Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) / dt),
