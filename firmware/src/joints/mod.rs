@@ -82,8 +82,12 @@ impl ServoCalibration {
 
     /// Present Position (36) → joint angle, rad.
     pub fn joint_angle(&self, present_position: u16) -> f32 {
-        let servo =
-            units::position_to_rad(present_position) - units::position_to_rad(self.center_ticks);
+        // The tick difference in integers, then one conversion: exact where the difference
+        // of two converted positions rounds twice (and equal to it at the nominal centre 512,
+        // whose angle is 0); a conversion and a multiply fewer per servo.
+        let clamp = |t: u16| t.min(units::POSITION_MAX) as i16;
+        let ticks = clamp(present_position) - clamp(self.center_ticks);
+        let servo = ticks as f32 * units::RAD_PER_POSITION_TICK;
         self.angle_at_center + self.sign_f32() * servo
     }
 

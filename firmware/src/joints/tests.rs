@@ -55,6 +55,29 @@ fn every_joint_range_fits_the_servo_range_with_the_paper_postures() {
     }
 }
 
+/// A servo trimmed off the nominal centre: its reading maps to the joint angle through the
+/// tick difference (to the f64 formula within f32 rounding), and the register its angle gives
+/// back is the reading, over the whole range and both mountings; out-of-range readings clamp.
+#[test]
+fn a_trimmed_centre_maps_ticks_to_angles_and_back() {
+    for (i, center) in [(0, 497u16), (1, 530), (2, 512), (3, 2000)] {
+        let mut cal = CALIBRATION[i];
+        cal.center_ticks = center;
+        let c = center.min(1023) as f64;
+        for t in (0..=1023u16).step_by(7) {
+            let want = cal.angle_at_center as f64
+                + cal.sign as f64 * (t as f64 - c) * units::RAD_PER_POSITION_TICK as f64;
+            let got = cal.joint_angle(t);
+            assert!(
+                (got as f64 - want).abs() < 1e-6,
+                "{center} {t}: {got} vs {want}"
+            );
+            assert_eq!(cal.position_register(got), t, "{center} {t}");
+        }
+        assert_eq!(cal.joint_angle(4000), cal.joint_angle(1023));
+    }
+}
+
 #[test]
 fn two_legs_are_averaged_and_a_gap_is_flagged_then_a_fault() {
     let mut s = Sensing::new(SensingConfig::default(), 18.0);
