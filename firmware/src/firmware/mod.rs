@@ -178,7 +178,7 @@ fn gait_is_valid(gait: &Gait<f32>, config: &SupervisorConfig) -> bool {
             && p.gains.kd > 0.0
     });
     let timing = gait.takeoff_end > 0.0 && gait.touchdown_start > gait.takeoff_end;
-    let touchdown = gait.touchdown.position(0.0);
+    let touchdown = gait.touchdown.start().theta;
     finite
         && timing
         && config.envelope.contains(&gait.initial_posture)
@@ -201,7 +201,7 @@ impl Firmware {
             map(gait.touchdown.gains),
             map(config.hold_gains),
         ];
-        let touchdown_posture = gait.touchdown.position(0.0);
+        let touchdown_posture = gait.touchdown.start().theta;
         let landing_constants = model.landing_constants(touchdown_posture);
         let gait_fault = !gait_is_valid(&gait, &config.supervisor);
         Firmware {
@@ -414,7 +414,7 @@ impl Firmware {
 
         // 4. Supervisor.
         let faults_before = self.supervisor.faults;
-        let touchdown_posture = self.gait.touchdown.position(0.0);
+        let touchdown_posture = self.gait.touchdown.start().theta;
         let actions = self.supervisor.advance(&SupervisorInput {
             now_us: input.time_us,
             command: input.command,
@@ -780,7 +780,7 @@ impl Firmware {
                 Support::Flight,
             ),
             _ => (
-                self.gait.touchdown.reference(0.0),
+                self.gait.touchdown.start(),
                 self.gains[2],
                 // On the heel with the toe still up the foot turns freely about the ankle:
                 // the pinned-toe model would spin it (docs/firmware.md §4).

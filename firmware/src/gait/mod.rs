@@ -75,8 +75,20 @@ impl<S: Scalar> PhaseGait<S> {
     }
 
     /// θ_b^d(t) alone.
-    pub fn position(&self, t: S) -> [S; 3] {
+    fn position(&self, t: S) -> [S; 3] {
         core::array::from_fn(|j| position(&self.coeffs[j], t))
+    }
+
+    /// The reference at t = 0: the quartic's own low coefficients (a0, a1, 2 a2), what
+    /// [`Self::reference`]`(0)` sums to without its products with 0 (the touchdown gait's
+    /// posture, read every period).
+    pub fn start(&self) -> Reference<S> {
+        let two = S::from_f64(2.0);
+        Reference {
+            theta: core::array::from_fn(|j| self.coeffs[j][0]),
+            theta_dot: core::array::from_fn(|j| self.coeffs[j][1]),
+            theta_ddot: core::array::from_fn(|j| two * self.coeffs[j][2]),
+        }
     }
 
     /// θ̇_b^d(t) alone.
@@ -236,7 +248,7 @@ mod tests {
     fn the_reference_is_the_quartic_and_its_derivatives() {
         let g = Gait::<f64>::table_ii();
         let h = 1e-5;
-        for phase in [&g.takeoff, &g.flight] {
+        for phase in [&g.takeoff, &g.flight, &g.touchdown] {
             for k in 0..=15 {
                 let t = 0.01 * k as f64;
                 let r = phase.reference(t);
@@ -248,6 +260,9 @@ mod tests {
                     assert!((r.theta_ddot[j] - accel).abs() < 1e-5 * (1.0 + accel.abs()));
                 }
                 assert_eq!(phase.position_and_rate(t), (r.theta, r.theta_dot));
+                if k == 0 {
+                    assert_eq!(phase.start(), r);
+                }
                 assert_eq!(phase.position(t), r.theta);
                 assert_eq!(phase.rate(t), r.theta_dot);
             }
