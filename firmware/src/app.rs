@@ -99,11 +99,9 @@ pub trait TickSource {
 
 /// What the loop needs from the board besides the bus.
 pub trait Board {
-    /// Blocks until the next 100 Hz tick; true if more than one passed since the last call
-    /// (the last period overran).
-    fn wait_tick(&mut self) -> bool;
-    /// Forgets the ticks not yet waited for (those that passed during start-up).
-    fn discard_ticks(&mut self);
+    /// The board's 100 Hz tick.
+    type Ticks: TickSource;
+    fn ticks(&self) -> &Self::Ticks;
     /// Drives the compute-time pin: high for exactly the compute part of a period.
     fn timing_pin(&mut self, high: bool);
     /// Sends bytes on the telemetry port (blocking until they are queued).
@@ -126,10 +124,10 @@ where
     }
     let mut fw = product_firmware();
     let mut operator = JumpOperator::default();
-    board.discard_ticks();
+    board.ticks().discard_ticks();
     loop {
         // An overrun shows in the firmware's own clock check (`FaultFlags::OVERRUN`).
-        let _ = board.wait_tick();
+        let _ = board.ticks().wait_tick();
         period(bus, &mut fw, &mut operator, board);
     }
 }
@@ -214,14 +212,28 @@ mod tests {
         Telemetry(usize, Option<u8>),
     }
 
+    /// A tick at every poll.
     #[derive(Default)]
-    struct Recorder(Vec<Event>);
+    struct EveryPoll(TickCount);
+
+    impl TickSource for EveryPoll {
+        fn count(&self) -> &TickCount {
+            &self.0
+        }
+        fn poll(&self) -> bool {
+            self.0.tick();
+            true
+        }
+    }
+
+    #[derive(Default)]
+    struct Recorder(Vec<Event>, EveryPoll);
 
     impl Board for Recorder {
-        fn wait_tick(&mut self) -> bool {
-            false
+        type Ticks = EveryPoll;
+        fn ticks(&self) -> &EveryPoll {
+            &self.1
         }
-        fn discard_ticks(&mut self) {}
         fn timing_pin(&mut self, high: bool) {
             self.0.push(Event::Pin(high));
         }

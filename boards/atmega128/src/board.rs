@@ -148,7 +148,6 @@ impl TickClock {
             count: TickCount::new(),
         }
     }
-
 }
 
 impl TickSource for TickClock {
@@ -309,11 +308,9 @@ pub struct Hooks<'a> {
 
 #[cfg(not(feature = "synthetic"))]
 impl brail_firmware::app::Board for Hooks<'_> {
-    fn wait_tick(&mut self) -> bool {
-        self.clock.wait_tick()
-    }
-    fn discard_ticks(&mut self) {
-        self.clock.discard_ticks();
+    type Ticks = TickClock;
+    fn ticks(&self) -> &TickClock {
+        self.clock
     }
     fn timing_pin(&mut self, high: bool) {
         timing_pin(high);

@@ -11,7 +11,7 @@
 
 mod board;
 
-use brail_firmware::app::{self, TickSource};
+use brail_firmware::app;
 use brail_firmware::bus::{BusConfig, BusMaster};
 use core::cell::Cell;
 use cortex_m_rt::{entry, exception};
@@ -57,11 +57,9 @@ struct Hooks<'a> {
 }
 
 impl app::Board for Hooks<'_> {
-    fn wait_tick(&mut self) -> bool {
-        self.clock.wait_tick()
-    }
-    fn discard_ticks(&mut self) {
-        self.clock.discard_ticks();
+    type Ticks = board::TickClock;
+    fn ticks(&self) -> &board::TickClock {
+        self.clock
     }
     fn timing_pin(&mut self, high: bool) {
         let now = self.clock.now_ticks();

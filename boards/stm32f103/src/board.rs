@@ -462,12 +462,9 @@ pub struct Hooks<'a> {
 }
 
 impl brail_firmware::app::Board for Hooks<'_> {
-    fn wait_tick(&mut self) -> bool {
-        self.clock.wait_tick()
-    }
-
-    fn discard_ticks(&mut self) {
-        self.clock.discard_ticks();
+    type Ticks = TickClock;
+    fn ticks(&self) -> &TickClock {
+        self.clock
     }
 
     fn timing_pin(&mut self, high: bool) {
