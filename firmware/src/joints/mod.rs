@@ -82,13 +82,31 @@ impl ServoCalibration {
 
     /// Present Position (36) → joint angle, rad.
     pub fn joint_angle(&self, present_position: u16) -> f32 {
-        // The tick difference in integers, then one conversion: exact where the difference
-        // of two converted positions rounds twice (and equal to it at the nominal centre 512,
-        // whose angle is 0); a conversion and a multiply fewer per servo.
+        self.angle_at_center
+            + self.signed_ticks(present_position) as f32 * units::RAD_PER_POSITION_TICK
+    }
+
+    /// sign · (Present Position − centre), ticks (both clamped to 0–1023): the joint angle's
+    /// offset from `angle_at_center` in whole ticks, exact, so that sensing sums a joint's
+    /// servos in integers and converts once (a sign flip and the tick scale commute exactly
+    /// with the conversion).
+    pub fn signed_ticks(&self, present_position: u16) -> i16 {
         let clamp = |t: u16| t.min(units::POSITION_MAX) as i16;
-        let ticks = clamp(present_position) - clamp(self.center_ticks);
-        let servo = ticks as f32 * units::RAD_PER_POSITION_TICK;
-        self.angle_at_center + self.sign_f32() * servo
+        self.apply_sign(clamp(present_position) - clamp(self.center_ticks))
+    }
+
+    /// A signed-magnitude register (Present Speed, Present Load) in the joint's direction,
+    /// register units.
+    pub fn signed_units(&self, raw: u16) -> i16 {
+        self.apply_sign(units::signed_magnitude(raw))
+    }
+
+    fn apply_sign(&self, servo: i16) -> i16 {
+        if self.sign < 0 {
+            -servo
+        } else {
+            servo
+        }
     }
 
     /// Joint angle → the Present Position a servo mounted exactly like this reads (nearest
@@ -101,7 +119,7 @@ impl ServoCalibration {
 
     /// Present Speed (38) → joint rate, rad/s (0.111 rpm per unit).
     pub fn joint_rate(&self, present_speed: u16) -> f32 {
-        self.sign_f32() * units::present_speed_to_rad_s(present_speed)
+        self.signed_units(present_speed) as f32 * units::RAD_S_PER_SPEED_UNIT
     }
 
     /// A servo-frame quantity (speed, torque, load, command) → joint frame, or back.

@@ -201,22 +201,105 @@ pub fn refine_rate(mean_rate: f32, a0: f32, a1: f32, dt: f32, bound: Option<f32>
     }
 }
 
-/// One servo's registers in the joint frame.
-#[derive(Clone, Copy)]
-struct ServoValues {
-    angle: f32,
-    rate: f32,
+/// One joint's registers summed over the servos that answered, in the joint's direction:
+/// positions, speeds and loads in integer register units, so that a joint costs one
+/// conversion and one scale per quantity instead of one per servo (float arithmetic is
+/// ~100 cycles an operation on the ATmega128).
+#[derive(Clone, Copy, Default)]
+struct JointSums {
+    /// Servos that answered.
+    n: u8,
+    /// Σ angle_at_center, rad.
+    center_angle: f32,
+    /// Σ sign · (position − centre), ticks.
+    ticks: i16,
+    /// Σ sign · Present Speed, units.
+    speed: i16,
+    /// Σ sign · Present Load · stall torque at the servo's voltage, N·m per 1023 units.
+    load_torque: f32,
+    /// Σ sample time, µs.
+    time_us: i32,
+    /// Some servo's speed register was at or above the saturation threshold.
     saturated: bool,
-    load_fraction: f32,
+    /// The first two servos' (angle_at_center, signed ticks, signed speed), for the leg gaps.
+    legs: [(f32, i16, i16); 2],
 }
 
-fn convert(cal: &ServoCalibration, fb: &ServoFeedback, saturation_units: u16) -> ServoValues {
-    let speed_mag = fb.present_speed & units::MAGNITUDE_MAX;
-    ServoValues {
-        angle: cal.joint_angle(fb.present_position),
-        rate: cal.joint_rate(fb.present_speed),
-        saturated: speed_mag >= saturation_units,
-        load_fraction: cal.to_joint(units::load_to_fraction(fb.present_load)),
+impl JointSums {
+    fn add(
+        &mut self,
+        cal: &ServoCalibration,
+        fb: &ServoFeedback,
+        stall: f32,
+        cfg: &SensingConfig,
+        i: usize,
+    ) {
+        let ticks = cal.signed_ticks(fb.present_position);
+        let speed = cal.signed_units(fb.present_speed);
+        if (self.n as usize) < self.legs.len() {
+            self.legs[self.n as usize] = (cal.angle_at_center, ticks, speed);
+        }
+        self.n = self.n.saturating_add(1);
+        self.center_angle += cal.angle_at_center;
+        // |Σ| ≤ 2 · 1023 for the two servos of a joint; saturate for a misconfigured table.
+        self.ticks = self.ticks.saturating_add(ticks);
+        self.speed = self.speed.saturating_add(speed);
+        self.load_torque += cal.signed_units(fb.present_load) as f32 * stall;
+        self.time_us += cfg.sample_time_us[i] as i32;
+        self.saturated |= fb.present_speed & units::MAGNITUDE_MAX >= cfg.speed_saturation_units;
+    }
+
+    /// The two legs' angle and speed gaps (rad, rad/s), when both answered.
+    fn leg_gaps(&self) -> Option<(f32, f32)> {
+        if self.n < 2 {
+            return None;
+        }
+        let [(c0, t0, w0), (c1, t1, w1)] = self.legs;
+        let gap = (c0 - c1) + (t0 - t1) as f32 * units::RAD_PER_POSITION_TICK;
+        let rate_gap = (w0 - w1) as f32 * units::RAD_S_PER_SPEED_UNIT;
+        Some((abs(gap), abs(rate_gap)))
+    }
+}
+
+/// The scales from a joint's sums to its means: 1/n, and the register units folded in.
+struct MeanScales {
+    mean: f32,
+    /// Speed units → rad/s, over n.
+    speed: f32,
+    /// µs → s, over n.
+    time: f32,
+    /// Load units × stall torque → joint torque: each servo carries half the joint's
+    /// torque, and Present Load is in 1/1023 of the stall torque (\[EM\] *Present Load*).
+    torque: f32,
+}
+
+impl MeanScales {
+    /// One or two servos per joint: constants, without a divide (~480 cycles on the
+    /// ATmega128) or a multiply.
+    fn for_servos(n: u8) -> Self {
+        match n {
+            1 => Self::of(1.0),
+            2 => Self::of(0.5),
+            _ => Self::of(1.0 / n as f32),
+        }
+    }
+
+    #[inline(always)]
+    fn of(inv_n: f32) -> Self {
+        MeanScales {
+            mean: inv_n,
+            speed: units::RAD_S_PER_SPEED_UNIT * inv_n,
+            time: 1e-6 * inv_n,
+            torque: 2.0 / units::MAGNITUDE_MAX as f32 * inv_n,
+        }
+    }
+}
+
+fn abs(x: f32) -> f32 {
+    if x < 0.0 {
+        -x
+    } else {
+        x
     }
 }
 
@@ -311,43 +394,22 @@ impl Sensing {
         // of its servos is saturated.
         let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;
         for j in 0..JOINT_COUNT {
-            // The servos of joint j that answered.
-            let mut n = 0u8;
-            let mut angle_sum = 0.0f32;
-            let mut rate_sum = 0.0f32;
-            let mut torque_sum = 0.0f32;
-            let mut saturated = false;
-            let mut angles = [0.0f32; 2];
-            let mut rates = [0.0f32; 2];
-            let mut time_sum = 0i32;
+            let mut sums = JointSums::default();
             for i in 0..SERVO_COUNT {
                 let cal = &table[i];
                 if cal.joint.index() != j {
                     continue;
                 }
                 if let Some(fb) = &readings.feedback[i] {
-                    let s = convert(cal, fb, cfg.speed_saturation_units);
-                    if n < 2 {
-                        angles[n as usize] = s.angle;
-                        rates[n as usize] = s.rate;
-                    }
-                    n = n.saturating_add(1);
-                    angle_sum += s.angle;
-                    rate_sum += s.rate;
-                    saturated |= s.saturated;
-                    torque_sum += s.load_fraction * stall.at(self.volts[i]);
-                    time_sum += cfg.sample_time_us[i] as i32;
+                    sums.add(cal, fb, stall.at(self.volts[i]), &cfg, i);
                 }
             }
+            let (n, saturated) = (sums.n, sums.saturated);
             // Leg agreement (both legs answered).
-            if n >= 2 {
-                let gap = angles[0] - angles[1];
-                let gap = if gap < 0.0 { -gap } else { gap };
+            if let Some((gap, rgap)) = sums.leg_gaps() {
                 if gap > cfg.leg_angle_warning {
                     warnings |= SensingWarnings::LEG_ANGLE_GAP;
                 }
-                let rgap = rates[0] - rates[1];
-                let rgap = if rgap < 0.0 { -rgap } else { rgap };
                 if rgap > cfg.leg_rate_warning && !saturated {
                     warnings |= SensingWarnings::LEG_RATE_GAP;
                 }
@@ -376,15 +438,11 @@ impl Sensing {
                 next.rate[j] = rate;
                 continue;
             }
-            // One or two servos per joint: no divide for those (~480 cycles on the ATmega128).
-            let inv_n = match n {
-                1 => 1.0,
-                2 => 0.5,
-                _ => 1.0 / n as f32,
-            };
-            let theta = angle_sum * inv_n;
-            let reg = rate_sum * inv_n;
-            sample.sample_time[j] = time_sum as f32 * inv_n * 1e-6;
+            let k = MeanScales::for_servos(n);
+            let theta =
+                (sums.center_angle + sums.ticks as f32 * units::RAD_PER_POSITION_TICK) * k.mean;
+            let reg = sums.speed as f32 * k.speed;
+            sample.sample_time[j] = sums.time_us as f32 * k.time;
             // The mean rate over the period (Δθ/dt), when the previous sample measured j.
             let mean = match &self.prev {
                 Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) / dt),
@@ -405,7 +463,9 @@ impl Sensing {
             sample.theta[j] = theta;
             sample.rate_register[j] = reg;
             sample.rate[j] = rate;
-            sample.torque[j] = torque_sum * 2.0 * inv_n;
+            // Each servo carries half the joint's torque (two per joint); Present Load is in
+            // 1/1023 of the stall torque ([EM] Present Load).
+            sample.torque[j] = sums.load_torque * k.torque;
             sample.measured |= 1 << j;
             if from_pos {
                 sample.rate_from_position |= 1 << j;

@@ -378,3 +378,52 @@ fn joint_values_move_to_the_period_start() {
     let (at0, w0) = to_period_start(&sample, &w, &accel);
     assert_eq!((at0[2], w0[2]), (sample.theta[2], w[2]));
 }
+
+/// Sensing sums a joint's registers in integers and converts once: the joint values are the
+/// means of the servos' own conversions (within rounding), with trimmed centres, both
+/// mountings, and the two servos of a joint at different supply voltages.
+#[test]
+fn integer_sums_give_the_means_of_the_servo_conversions() {
+    let mut table = CALIBRATION;
+    for (cal, trim) in table.iter_mut().zip([-9i16, 14, 3, -21, 30, -2]) {
+        cal.center_ticks = (cal.center_ticks as i16 + trim) as u16;
+    }
+    let mut s = Sensing::new(SensingConfig::default(), 18.0);
+    let mut r = readings_for([2.4, -1.6, 1.2], [3.0, -5.0, 7.0]);
+    let volts = [180u8, 150, 170, 160, 175, 140];
+    for i in 0..SERVO_COUNT {
+        r.voltage[i] = Some(volts[i]);
+        if let Some(fb) = &mut r.feedback[i] {
+            fb.present_position = fb.present_position.wrapping_add(i as u16 * 3) & 1023;
+            fb.present_load = units::from_signed_magnitude(100 * i as i16 - 250);
+        }
+    }
+    let stall = StallTorque::PAPER;
+    let out = s.update(&table, &stall, &r, 0.01, &[0.0; 3]);
+    for j in 0..JOINT_COUNT {
+        let (mut angle, mut rate, mut torque) = (0.0f64, 0.0f64, 0.0f64);
+        for (i, cal) in table
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.joint.index() == j)
+        {
+            let Some(fb) = &r.feedback[i] else { continue };
+            angle += cal.joint_angle(fb.present_position) as f64 / 2.0;
+            rate += cal.joint_rate(fb.present_speed) as f64 / 2.0;
+            let load = cal.to_joint(units::load_to_fraction(fb.present_load)) as f64;
+            torque += load * stall.at(volts[i] as f32 / 10.0) as f64;
+        }
+        assert!(
+            (out.sample.theta[j] as f64 - angle).abs() < 1e-6,
+            "joint {j}"
+        );
+        assert!(
+            (out.sample.rate_register[j] as f64 - rate).abs() < 1e-5,
+            "joint {j}"
+        );
+        assert!(
+            (out.sample.torque[j] as f64 - torque).abs() < 1e-5,
+            "joint {j}"
+        );
+    }
+}
