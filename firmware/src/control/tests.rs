@@ -298,3 +298,50 @@ fn the_affine_toe_reaction_equals_the_direct_one() {
     assert_eq!(cases, 800);
     assert!(worst < 1e-5, "worst relative difference {worst:e}");
 }
+
+/// The accuracy bound for the chips' arithmetic (f32 with fixed-point sin/cos):
+/// eq. (20)'s torques within 1e-3 of the f64 model's, relative to the largest joint torque,
+/// over postures, rates and commands of a jump's size, in stance (heel up and held) and flight.
+#[test]
+fn f32_law_torques_are_within_1e_3_of_the_f64_model() {
+    let m64 = Model::<f64>::new(&Params::table_i());
+    let m32 = Model::<f32>::new(&Params::table_i());
+    let mut worst = 0.0f64;
+    for k in 0..400u32 {
+        let u =
+            |i: u32| ((k.wrapping_mul(2654435761).rotate_left(i * 7) % 2001) as f64 / 1000.0) - 1.0;
+        let theta = [
+            0.3 * u(1),
+            2.36 + 0.5 * u(2),
+            -1.52 + 0.5 * u(3),
+            1.53 + 0.5 * u(4),
+        ];
+        let theta_dot = [5.0 * u(5), 15.0 * u(6), 15.0 * u(7), 15.0 * u(8)];
+        let a_b = [1000.0 * u(9), 1000.0 * u(10), 1000.0 * u(11)];
+        for support in [Support::Stance, Support::Flight] {
+            let d64 = PhaseDynamics::new(&m64, support, &Configuration::new(&theta), &theta_dot);
+            let d32 = PhaseDynamics::new(
+                &m32,
+                support,
+                &Configuration::new(&theta.map(|v| v as f32)),
+                &theta_dot.map(|v| v as f32),
+            );
+            let a32 = a_b.map(|v| v as f32);
+            let pairs = [
+                (d64.law(0.0, &a_b).torques, d32.law(0.0, &a32).torques),
+                (
+                    d64.law_heel_down(&a_b).0.torques,
+                    d32.law_heel_down(&a32).0.torques,
+                ),
+            ];
+            for (t64, t32) in pairs {
+                let scale = t64.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+                for j in 0..3 {
+                    worst = worst.max((t32[j] as f64 - t64[j]).abs() / scale);
+                }
+            }
+        }
+    }
+    std::eprintln!("f32 law torques against f64: worst relative difference {worst:e}");
+    assert!(worst < 1e-3, "worst relative difference {worst:e}");
+}

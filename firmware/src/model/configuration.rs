@@ -51,7 +51,7 @@ impl<S: Scalar> Configuration<S> {
 
     /// This shape configuration (θ1 = 0, from [`Self::of_shape`]) turned by a foot angle θ1:
     /// every absolute angle gains θ1, so one `sin_cos` and three rotations replace
-    /// `new(&[θ1, θ_b])`'s four calls (equal to it within a few ulp).
+    /// `new(&[θ1, θ_b])`'s four calls (equal to it within the sin/cos error).
     pub fn with_foot(&self, theta1: S) -> Self {
         let (s1, c1) = theta1.sin_cos();
         let mut sin_q = [s1, S::ZERO, S::ZERO, S::ZERO];

@@ -65,7 +65,7 @@ impl Scalar for f32 {
         self as f64
     }
     fn sin_cos(self) -> (Self, Self) {
-        super::trig::sin_cos_f32(self)
+        super::trig::sin_cos_fixed(self)
     }
     fn sqrt(self) -> Self {
         super::trig::sqrt_f32(self)

@@ -242,11 +242,13 @@ fn f32_model_agrees_with_f64() {
         &Configuration::new(&th.map(|v| v as f32)),
         &w.map(|v| v as f32),
     );
+    // The f32 model's sin/cos are fixed point, within 2e-5 (trig.rs): M's entries, sums of
+    // inertia coefficients (≲ 0.05 kg·m²) times cosines, within 2e-6 (7.6e-7 measured).
     for r in 0..4 {
         let b64 = d64.bias()[r];
         assert!((d32.bias()[r] as f64 - b64).abs() < 1e-5 * (1.0 + b64.abs()));
         for c in 0..4 {
-            assert!((d32.mass[r][c] as f64 - d64.mass[r][c]).abs() < 1e-7);
+            assert!((d32.mass[r][c] as f64 - d64.mass[r][c]).abs() < 2e-6);
         }
     }
 }
@@ -281,8 +283,8 @@ proptest! {
         prop_assert_eq!(mf, m.flight_mass_matrix(&cfg)[0]);
     }
 
-    /// The shape's configuration turned by θ1 is the direct one to a few ulp (f32), and keeps
-    /// θ as given.
+    /// The shape's configuration turned by θ1 is the direct one within the fixed-point sin/cos
+    /// error (2e-5 each, trig.rs), and keeps θ as given.
     #[test]
     fn a_shape_turned_by_the_foot_angle_is_the_direct_configuration(
         t1 in -0.5f32..0.5, t2 in 1.8f32..3.2, t3 in -2.8f32..-0.5, t4 in 0.2f32..1.3,
@@ -291,8 +293,8 @@ proptest! {
         let turned = Configuration::of_shape(&[t2, t3, t4]).with_foot(t1);
         prop_assert_eq!(turned.theta, direct.theta);
         for i in 0..4 {
-            prop_assert!((turned.sin_q[i] - direct.sin_q[i]).abs() < 5e-7);
-            prop_assert!((turned.cos_q[i] - direct.cos_q[i]).abs() < 5e-7);
+            prop_assert!((turned.sin_q[i] - direct.sin_q[i]).abs() < 5e-5);
+            prop_assert!((turned.cos_q[i] - direct.cos_q[i]).abs() < 5e-5);
         }
     }
 

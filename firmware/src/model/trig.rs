@@ -99,6 +99,95 @@ fn kernels_f32(r: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// Q18 units (2¹⁸ per quarter turn) per radian: the reduction's scale.
+const Q18_PER_RAD: f32 = 262_144.0 / core::f32::consts::FRAC_PI_2;
+/// Beyond this |x|·[`Q18_PER_RAD`] leaves i32 (at 8192 rad it is 1.37e9). No joint angle comes
+/// near it, so the routine returns NaN there (which the firmware's guards treat as a fault).
+const FIXED_LIMIT: f32 = 8192.0;
+/// sin(π/2·t) = t·(1 + S1F + t²·(−S3 + t²·(S5 − t²·S7))), cos(π/2·t) = 1 − (1 + C2F)·t² +
+/// t⁴·(C4 − C6·t²) for t ∈ [−½, ½]: least-squares fits on Chebyshev nodes (within 3.4e-8
+/// before quantisation, 2.1e-6 after) in the fixed-point units whose products fit 16 × 16 →
+/// 32 bits (the ATmega128's MUL gives those in a few instructions): S1F Q15, the rest Q16.
+const S1F: u16 = 18_704;
+const S3: u16 = 42_334;
+const S5: u16 = 5_222;
+const S7: u16 = 301;
+const C2F: u16 = 15_316;
+const C4: u16 = 16_620;
+const C6: u16 = 1_339;
+
+/// a·b, 16 × 16 → 32 bits (on the ATmega128 LLVM makes this a `__mulsi3` call, ~70 cycles:
+/// composing it from 8 × 8-bit MULs in Rust measured no faster).
+#[inline(always)]
+fn mul16(a: u16, b: u16) -> u32 {
+    a as u32 * b as u32
+}
+
+/// `v >> n` rounded to nearest (v < 2³² − 2ⁿ⁻¹).
+#[inline(always)]
+fn round_shift(v: u32, n: u32) -> u32 {
+    (v + (1 << (n - 1))) >> n
+}
+
+/// (sin x, cos x) in single precision, computed in fixed point: within 2e-5 absolute (tested),
+/// against [`sin_cos_f32`]'s 3e-7, in half its time on the ATmega128 (~1.7 k cycles against
+/// ~3.4 k: its ~25 soft-float operations become 11 integer products). For the model's link
+/// angles, where the error is absolute and eq. (20)'s torques stay within 1e-4 of the f64
+/// model's (`f32_law_torques_are_within_1e_3_of_the_f64_model`); not for formulas that
+/// cancel, such as 1 − cos x at small x. One float multiply takes x to quarter turns in Q18, the
+/// quadrant is its top bits, and the kernels run on the remainder with 16 × 16-bit products and
+/// rounded shifts; NaN for |x| > 8192 or NaN x.
+pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
+    // |x| ≤ limit, false for NaN: compare the magnitude bits (no float compare call on AVR).
+    if x.to_bits() & 0x7fff_ffff > FIXED_LIMIT.to_bits() {
+        return (f32::NAN, f32::NAN);
+    }
+    let u = (x * Q18_PER_RAD) as i32;
+    let k = (u + (1 << 17)) >> 18;
+    let r = u - (k << 18); // the remainder, Q18 of a quarter turn: [−2¹⁷, 2¹⁷)
+                           // At most 2¹⁷ − 2 (π/4 within 1.2e-5 rad): its halves fit 16 bits.
+    let (s, c) = kernels_q18(r.unsigned_abs().min((1 << 17) - 2));
+    let s = if r < 0 { -s } else { s };
+    let (s, c) = (from_fixed(s, 18), from_fixed(c as i32, 17));
+    match k & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// sin and cos of a quarter turn times a/2¹⁸, a ≤ 2¹⁷ − 2: (sin Q18, cos Q17).
+#[inline(always)]
+fn kernels_q18(a: u32) -> (i32, u32) {
+    // t² in Q17 from ⌊a/2⌋·⌈a/2⌉ (= a²/4 within ¼); every factor below is < 2¹⁶.
+    let (lo, hi) = ((a >> 1) as u16, (a - (a >> 1)) as u16);
+    let t = round_shift(a, 1) as u16; // t, Q17
+    let u = round_shift(mul16(lo, hi), 17) as u16; // ≤ 2¹⁵
+    let p = S5 - round_shift(mul16(S7, u), 17) as u16;
+    let p = S3 - round_shift(mul16(p, u), 17) as u16;
+    let r = round_shift(mul16(p, u), 17) as u16; // t²·(S3 − …), Q16
+                                                 // a·S1F in Q33 from a's halves.
+    let linear = a + round_shift(mul16(lo, S1F) + mul16(hi, S1F), 15);
+    let s = linear - round_shift(mul16(r, t), 15);
+    let q = C4 - round_shift(mul16(C6, u), 17) as u16;
+    let u2 = round_shift(mul16(u, u), 17) as u16;
+    let c2 = u as u32 + round_shift(mul16(C2F, u), 16); // (1 + C2F)·t², Q17
+    let c = (1 << 17) - c2 + round_shift(mul16(q, u2), 16);
+    (s as i32, c)
+}
+
+/// v·2⁻ⁿ as f32: the conversion is exact (|v| < 2²⁴) and the scale moves the exponent.
+#[inline(always)]
+fn from_fixed(v: i32, n: u32) -> f32 {
+    let f = v as f32;
+    if v == 0 {
+        f
+    } else {
+        f32::from_bits(f.to_bits() - (n << 23))
+    }
+}
+
 /// √x in single precision without libm's `sqrtf`, whose 256-byte reciprocal-square-root table
 /// lands in the ATmega128's RAM (.data). A bit-level first guess (the exponent halved: within
 /// 4 %) and three Newton steps y ← (y + x/y)/2, each squaring the relative error
@@ -164,6 +253,42 @@ mod tests {
         assert!(
             (s as f64 - libm::sin(-9_999.0)).abs() < 2e-3
                 && (c as f64 - libm::cos(-9_999.0)).abs() < 2e-3
+        );
+    }
+
+    #[test]
+    fn fixed_is_within_2e_5_of_libm() {
+        let (mut worst, mut at) = (0.0f64, 0.0f32);
+        let mut x = -50.0f32;
+        while x < 50.0 {
+            let (s, c) = sin_cos_fixed(x);
+            let xd = x as f64;
+            let e = (s as f64 - libm::sin(xd))
+                .abs()
+                .max((c as f64 - libm::cos(xd)).abs());
+            if e > worst {
+                (worst, at) = (e, x);
+            }
+            x += 0.000_37;
+        }
+        assert!(worst < 2e-5, "worst error {worst:e} at {at}");
+        // The quadrant edges, where the remainder's magnitude is at its largest.
+        for k in -40..40 {
+            let edge = (k as f64 + 0.5) * core::f64::consts::FRAC_PI_2;
+            for x in [edge - 1e-6, edge, edge + 1e-6].map(|v| v as f32) {
+                let (s, c) = sin_cos_fixed(x);
+                assert!((s as f64 - libm::sin(x as f64)).abs() < 2e-5, "{x}");
+                assert!((c as f64 - libm::cos(x as f64)).abs() < 2e-5, "{x}");
+            }
+        }
+        assert_eq!(sin_cos_fixed(0.0), (0.0, 1.0));
+        assert!(sin_cos_fixed(f32::NAN).0.is_nan());
+        assert!(sin_cos_fixed(f32::INFINITY).1.is_nan());
+        assert!(sin_cos_fixed(-9000.0).0.is_nan());
+        let (s, c) = sin_cos_fixed(-8000.0);
+        assert!(
+            (s as f64 - libm::sin(-8000.0)).abs() < 2e-3
+                && (c as f64 - libm::cos(-8000.0)).abs() < 2e-3
         );
     }
 
