@@ -57,9 +57,16 @@ impl<S: Scalar> Model<S> {
 
     /// `congruence_t(&inertia_absolute(a, cfg))`, bit for bit: row j of the result is the
     /// suffix sums of D's row j plus row j + 1 (the same additions in the same order), from
-    /// j = 3 down, with D's entries made on the fly instead of two 4×4 copies on the stack.
+    /// j = 3 down, with D's six off-diagonal products made once for both triangles instead of
+    /// two 4×4 copies on the stack.
     pub(super) fn congruence_of_inertia(a: &Mat4<S>, cfg: &Configuration<S>) -> Mat4<S> {
         let cos = Self::pair_cos(cfg);
+        let mut d_pair = [S::ZERO; 6];
+        for lo in 0..3 {
+            for hi in (lo + 1)..4 {
+                d_pair[pair(lo, hi)] = a[lo][hi] * cos[pair(lo, hi)];
+            }
+        }
         let mut out = [[S::ZERO; 4]; 4];
         for j in (0..4).rev() {
             let mut s = S::ZERO;
@@ -67,8 +74,7 @@ impl<S: Scalar> Model<S> {
                 let d = if j == k {
                     a[j][j]
                 } else {
-                    let (lo, hi) = if j < k { (j, k) } else { (k, j) };
-                    a[lo][hi] * cos[pair(lo, hi)]
+                    d_pair[pair(j.min(k), j.max(k))]
                 };
                 s = if k == 3 { d } else { d + s };
                 out[j][k] = if j == 3 { s } else { s + out[j + 1][k] };
