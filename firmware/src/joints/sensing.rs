@@ -185,6 +185,8 @@ pub struct Sensing {
     silent: [u8; SERVO_COUNT],
     leg_gap_periods: [u8; JOINT_COUNT],
     volts: [f32; SERVO_COUNT],
+    /// The Present Voltage readings `volts` were converted from (None: the nominal).
+    volts_register: [Option<u8>; SERVO_COUNT],
     /// Rates to use for saturated registers at the first sample (a seeded start).
     first_rate_hint: Option<[f32; JOINT_COUNT]>,
 }
@@ -261,6 +263,31 @@ impl JointSums {
     }
 }
 
+/// The period's constants of the rate estimate, computed once for the three joints (a float
+/// operation is ~100 cycles on the ATmega128, a divide ~480).
+struct PeriodTimes {
+    /// 1/dt (0 for dt ≤ 0, when no mean rate is formed).
+    inv_dt: f32,
+    half_dt: f32,
+    quarter_dt: f32,
+    /// The speed register's saturation threshold, rad/s.
+    saturation_rate: f32,
+    /// The trapezoid check's quantisation allowance, rad.
+    consistency_rad: f32,
+}
+
+impl PeriodTimes {
+    fn new(cfg: &SensingConfig, dt: f32) -> Self {
+        PeriodTimes {
+            inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
+            half_dt: 0.5 * dt,
+            quarter_dt: 0.25 * dt,
+            saturation_rate: cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT,
+            consistency_rad: cfg.consistency_ticks * units::RAD_PER_POSITION_TICK,
+        }
+    }
+}
+
 /// The scales from a joint's sums to its means: 1/n, and the register units folded in.
 struct MeanScales {
     mean: f32,
@@ -311,6 +338,7 @@ impl Sensing {
             silent: [0; SERVO_COUNT],
             leg_gap_periods: [0; JOINT_COUNT],
             volts: [nominal_voltage; SERVO_COUNT],
+            volts_register: [None; SERVO_COUNT],
             first_rate_hint: None,
         }
     }
@@ -351,13 +379,18 @@ impl Sensing {
         // Voltage: keep the last reported value per servo.
         let mut voltage_fault = false;
         for i in 0..SERVO_COUNT {
-            if let Some(raw) = readings.voltage[i] {
-                let v = units::voltage_from_register(raw);
-                if v < cfg.voltage_min || v > cfg.voltage_max {
-                    voltage_fault = true;
-                } else {
-                    self.volts[i] = v;
+            // A reading equal to the last one kept is in range: no conversion, no compare.
+            match readings.voltage[i] {
+                Some(raw) if Some(raw) != self.volts_register[i] => {
+                    let v = units::voltage_from_register(raw);
+                    if v < cfg.voltage_min || v > cfg.voltage_max {
+                        voltage_fault = true;
+                    } else {
+                        self.volts[i] = v;
+                        self.volts_register[i] = Some(raw);
+                    }
                 }
+                _ => {}
             }
             match readings.feedback[i] {
                 Some(_) => self.silent[i] = 0,
@@ -392,7 +425,7 @@ impl Sensing {
         let mut leg_fault = false;
         // Each servo saturates in its own frame; the joint register is trusted only if none
         // of its servos is saturated.
-        let sat_rate = cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT;
+        let times = PeriodTimes::new(&cfg, dt);
         for j in 0..JOINT_COUNT {
             let mut sums = JointSums::default();
             for i in 0..SERVO_COUNT {
@@ -445,11 +478,11 @@ impl Sensing {
             sample.sample_time[j] = sums.time_us as f32 * k.time;
             // The mean rate over the period (Δθ/dt), when the previous sample measured j.
             let mean = match &self.prev {
-                Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) / dt),
+                Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) * times.inv_dt),
                 _ => None,
             };
             let (rate, from_pos, inconsistent) =
-                self.fuse(j, theta, reg, mean, saturated, sat_rate, dt, accel[j]);
+                self.fuse(j, theta, reg, mean, saturated, &times, accel[j]);
             if let Some(m) = mean {
                 sample.mean_rate[j] = m;
             }
@@ -501,10 +534,10 @@ impl Sensing {
         reg: f32,
         mean: Option<f32>,
         saturated: bool,
-        sat_rate: f32,
-        dt: f32,
+        times: &PeriodTimes,
         accel: f32,
     ) -> (f32, bool, bool) {
+        let sat_rate = times.saturation_rate;
         let bound = |w: f32| -> f32 {
             // A saturated register still bounds |rate| from below, in its direction.
             if !saturated {
@@ -534,7 +567,7 @@ impl Sensing {
         };
         let delta = theta - prev.theta[j];
         // The mean rate over the period is the rate at its middle: advance it by dt/2.
-        let from_position = mean + 0.5 * accel * dt;
+        let from_position = mean + accel * times.half_dt;
         match self.config.rate_source {
             RateSource::Register => return (reg, false, false),
             RateSource::PositionDifference => return (from_position, true, false),
@@ -551,13 +584,12 @@ impl Sensing {
         // Trapezoid check: Δθ ≈ dt (ω_prev + ω)/2 when both registers are good, within the
         // quantisation and the trapezoid's error under a changing acceleration, which grows
         // with the change of rate (a quarter of |Δω|·dt covers a step in acceleration).
-        let expected = 0.5 * dt * (prev.rate_register[j] + reg);
+        let expected = times.half_dt * (prev.rate_register[j] + reg);
         let miss = delta - expected;
         let miss = if miss < 0.0 { -miss } else { miss };
         let change = reg - prev.rate_register[j];
         let change = if change < 0.0 { -change } else { change };
-        let tolerance =
-            self.config.consistency_ticks * units::RAD_PER_POSITION_TICK + 0.25 * change * dt;
+        let tolerance = times.consistency_rad + change * times.quarter_dt;
         if miss <= tolerance {
             (reg, false, false)
         } else {

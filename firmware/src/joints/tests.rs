@@ -427,3 +427,24 @@ fn integer_sums_give_the_means_of_the_servo_conversions() {
         );
     }
 }
+
+/// Present Voltage: an out-of-range reading is a fault every period it comes and is not kept;
+/// an in-range one is kept (and a repeat of it, not converted again, is still no fault).
+#[test]
+fn voltage_readings_are_kept_in_range_and_a_fault_outside_it() {
+    let mut s = Sensing::new(SensingConfig::default(), 18.0);
+    let stall = StallTorque::PAPER;
+    let mut r = readings_for([2.4, -1.6, 1.2], [0.0; 3]);
+    let mut volts_at = |raw: u8| {
+        r.voltage[2] = Some(raw);
+        let out = s.update(&CALIBRATION, &stall, &r, 0.01, &[0.0; 3]);
+        (out.voltage_fault, out.volts[2])
+    };
+    assert_eq!(volts_at(250), (true, 18.0)); // 25.0 V > 21 V
+    assert_eq!(volts_at(250), (true, 18.0));
+    assert_eq!(volts_at(160), (false, 16.0));
+    assert_eq!(volts_at(160), (false, 16.0));
+    assert_eq!(volts_at(90), (true, 16.0)); // 9.0 V < 10 V: the last good value stays
+    assert_eq!(volts_at(160), (false, 16.0));
+    assert_eq!(volts_at(175), (false, 17.5));
+}
