@@ -100,7 +100,10 @@ impl ShapePath {
     }
 }
 
-/// The cubic Hermite from (θ0, ω0) at s = 0 to (θ1, ω1) at s = 1 over a span of `h` seconds.
+/// The cubic Hermite from (θ0, ω0) at s = 0 to (θ1, ω1) at s = 1 over a span of `h` seconds,
+/// written on Δ = θ1 − θ0 (h00 = 1 − h01, d00 = −d01) with the rate terms' h and the
+/// derivative's 1/h folded into the shared weights: 6 products a joint and one divide a call
+/// (a divide is ~480 cycles on the ATmega128, a product ~120).
 fn hermite_at(
     h: f32,
     theta0: &Shape,
@@ -111,26 +114,77 @@ fn hermite_at(
 ) -> (Shape, Shape) {
     let s2 = s * s;
     let s3 = s2 * s;
-    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let h10 = s3 - 2.0 * s2 + s;
-    let h01 = -2.0 * s3 + 3.0 * s2;
-    let h11 = s3 - s2;
-    // Derivatives with respect to s.
-    let d00 = 6.0 * s2 - 6.0 * s;
-    let d10 = 3.0 * s2 - 4.0 * s + 1.0;
-    let d01 = -6.0 * s2 + 6.0 * s;
-    let d11 = 3.0 * s2 - 2.0 * s;
+    let h01 = 3.0 * s2 - 2.0 * s3;
+    let (h10, h11) = ((s3 - 2.0 * s2 + s) * h, (s3 - s2) * h);
+    // Rates: d/dt = (1/h) d/ds; the rate terms' h and 1/h cancel.
+    let d01 = if h > 0.0 {
+        (6.0 * s - 6.0 * s2) / h
+    } else {
+        0.0
+    };
+    let (d10, d11) = if h > 0.0 {
+        (3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s)
+    } else {
+        (1.0, 0.0) // no span: the start rate
+    };
     let mut p = [0.0; JOINT_COUNT];
     let mut v = [0.0; JOINT_COUNT];
     for j in 0..JOINT_COUNT {
-        let (a, b) = (theta0[j], theta1[j]);
-        let (ma, mb) = (omega0[j] * h, omega1[j] * h);
-        p[j] = h00 * a + h10 * ma + h01 * b + h11 * mb;
-        v[j] = if h > 0.0 {
-            (d00 * a + d10 * ma + d01 * b + d11 * mb) / h
-        } else {
-            omega0[j]
-        };
+        let delta = theta1[j] - theta0[j];
+        p[j] = theta0[j] + h01 * delta + h10 * omega0[j] + h11 * omega1[j];
+        v[j] = d01 * delta + d10 * omega0[j] + d11 * omega1[j];
     }
     (p, v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The textbook cubic Hermite basis in f64.
+    fn reference(h: f64, a: f64, wa: f64, b: f64, wb: f64, s: f64) -> (f64, f64) {
+        let (s2, s3) = (s * s, s * s * s);
+        let p = (2.0 * s3 - 3.0 * s2 + 1.0) * a
+            + (s3 - 2.0 * s2 + s) * h * wa
+            + (3.0 * s2 - 2.0 * s3) * b
+            + (s3 - s2) * h * wb;
+        let v = ((6.0 * s2 - 6.0 * s) * a + (6.0 * s - 6.0 * s2) * b) / h
+            + (3.0 * s2 - 4.0 * s + 1.0) * wa
+            + (3.0 * s2 - 2.0 * s) * wb;
+        (p, v)
+    }
+
+    /// The folded form is the cubic Hermite through both samples (f32 rounding), over a
+    /// period's span and a short after-impact one; a zero span keeps the start sample.
+    #[test]
+    fn the_hermite_path_is_the_cubic_through_both_samples() {
+        let (theta0, omega0) = ([2.36f32, -1.52, 1.53], [12.0f32, -18.0, 7.5]);
+        let (theta1, omega1) = ([2.47f32, -1.71, 1.58], [9.0f32, -20.0, 2.0]);
+        for h in [0.01f32, 0.0007] {
+            for k in 0..=20 {
+                let s = k as f32 / 20.0;
+                let (p, v) = hermite_at(h, &theta0, &omega0, &theta1, &omega1, s);
+                for j in 0..JOINT_COUNT {
+                    let (wp, wv) = reference(
+                        h as f64,
+                        theta0[j] as f64,
+                        omega0[j] as f64,
+                        theta1[j] as f64,
+                        omega1[j] as f64,
+                        s as f64,
+                    );
+                    assert!((p[j] as f64 - wp).abs() < 1e-6, "{h} {s} {j}");
+                    assert!(
+                        (v[j] as f64 - wv).abs() < 1e-4 * (1.0 + wv.abs()),
+                        "{h} {s} {j}"
+                    );
+                }
+            }
+        }
+        let (p, v) = hermite_at(0.0, &theta0, &omega0, &theta1, &omega1, 0.5);
+        assert_eq!(
+            (p[0], v),
+            (theta0[0] + 0.5 * (theta1[0] - theta0[0]), omega0)
+        );
+    }
 }
