@@ -60,16 +60,22 @@ fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
-/// The host build's byte-level jump, the reference, with the chip's compute time of each
-/// period (µs) between the READs and the SYNC_WRITE: the jump is sensitive to that latency
-/// (the servos refresh their registers every 1 ms), and a chip's takeoff periods take several
-/// times its median.
-fn host_jump(out: &Path, compute_us: &[u32]) -> serde_json::Value {
+/// Latencies the host build does not model, added to every period's compute time of the
+/// chip (µs): the chip's bus master also spends instructions between the bytes and around
+/// the turns. The jump's figures move by several per cent over these (the servos refresh
+/// their registers every 1 ms, and the takeoff's contact limit can switch on a one-tick
+/// difference), so the reference is their range, not one run (docs/firmware.md §11).
+const UNMODELLED_LATENCY_US: [u32; 4] = [0, 50, 100, 200];
+
+/// The host build's byte-level jump with the chip's compute time of each period (µs) between
+/// the READs and the SYNC_WRITE, plus `extra_us`: the jump is sensitive to that latency, and
+/// a chip's takeoff periods take several times its median.
+fn host_jump(out: &Path, compute_us: &[u32], extra_us: u32) -> serde_json::Value {
     std::fs::create_dir_all(out).expect("the host run's directory");
     let trace = out.join("compute_us.txt");
     let text: String = compute_us
         .iter()
-        .map(|us| format!("{}\n", us.min(&8_000)))
+        .map(|us| format!("{}\n", (us + extra_us).min(8_000)))
         .collect();
     std::fs::write(&trace, text).expect("the compute trace");
     let st = Command::new(brail())
@@ -91,6 +97,14 @@ fn host_jump(out: &Path, compute_us: &[u32]) -> serde_json::Value {
         String::from_utf8_lossy(&st.stderr)
     );
     summary(out)
+}
+
+/// The host build's jumps over [`UNMODELLED_LATENCY_US`] (`out`/host-0, host-50, …).
+fn host_jumps(out: &Path, compute_us: &[u32]) -> Vec<serde_json::Value> {
+    UNMODELLED_LATENCY_US
+        .iter()
+        .map(|&extra| host_jump(&out.join(format!("host-{extra}")), compute_us, extra))
+        .collect()
 }
 
 /// The records of a telemetry stream, every one of which must decode, in sequence.
@@ -116,7 +130,12 @@ fn field(s: &serde_json::Value, k: &str) -> f64 {
 }
 
 /// The chip's jump against the host build's, or the overrun it reported.
-fn judge(chip: &str, mcu: &serde_json::Value, host: &serde_json::Value, recs: &[TelemetryRecord]) {
+fn judge(
+    chip: &str,
+    mcu: &serde_json::Value,
+    host: &[serde_json::Value],
+    recs: &[TelemetryRecord],
+) {
     let overrun = recs
         .iter()
         .position(|r| r.faults.contains(FaultFlags::OVERRUN));
@@ -138,27 +157,40 @@ fn judge(chip: &str, mcu: &serde_json::Value, host: &serde_json::Value, recs: &[
         return;
     }
     for k in ["max_height_m", "flight_time_s", "displacement_m"] {
-        let (m, h) = (field(mcu, k), field(host, k));
-        let rel = (m - h).abs() / h.abs().max(1e-9);
+        let m = field(mcu, k);
+        let values: Vec<f64> = host.iter().map(|h| field(h, k)).collect();
+        let lo = values.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        // Distance from the host's range, relative to its nearer end.
+        let rel = if m < lo {
+            (lo - m) / lo.abs().max(1e-9)
+        } else if m > hi {
+            (m - hi) / hi.abs().max(1e-9)
+        } else {
+            0.0
+        };
         eprintln!(
-            "{chip}: {k} {m:.5} vs host {h:.5} ({:+.2} %)",
-            100.0 * (m - h) / h
+            "{chip}: {k} {m:.5} vs host {lo:.5}–{hi:.5} over {UNMODELLED_LATENCY_US:?} µs \
+             ({:+.2} % from the range)",
+            100.0 * if m < lo { -rel } else { rel }
         );
         assert!(
             rel <= 0.10,
-            "{chip}: {k} {m} is not within 10 % of the host's {h}"
+            "{chip}: {k} {m} is not within 10 % of the host's {lo}–{hi}"
         );
     }
-    assert_eq!(
-        mcu["landed_stable"], host["landed_stable"],
-        "{chip}: the same landing verdict as the host build: {} vs {}",
-        mcu["outcome"], host["outcome"]
-    );
+    for h in host {
+        assert_eq!(
+            mcu["landed_stable"], h["landed_stable"],
+            "{chip}: the same landing verdict as the host build: {} vs {}",
+            mcu["outcome"], h["outcome"]
+        );
+    }
     if mcu["landed_stable"] != true {
         eprintln!(
             "{chip}: NOT LANDED — {} on the chip and {} on the host build with the same compute \
              time: the product jump does not land at this loop latency",
-            mcu["outcome"], host["outcome"]
+            mcu["outcome"], host[0]["outcome"]
         );
     }
 }
@@ -251,7 +283,7 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         .collect();
     // 16 cycles per µs at 16 MHz.
     let per_period: Vec<u32> = cycles.iter().map(|c| (c + 8) / 16).collect();
-    let host = host_jump(&out.join("host"), &per_period);
+    let host = host_jumps(&out, &per_period);
     judge("atmega128", &mcu, &host, &recs);
 }
 
@@ -418,6 +450,8 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
             "cortex-m3: {k} in both runs"
         );
     }
+    // Kept beside the host build's telemetry.bin, to compare them record by record.
+    std::fs::write(out.join("a/telemetry.bin"), &run.telemetry).expect("the chip's telemetry");
     let recs = records(&run.telemetry);
     assert!(
         recs.len() > 10,
@@ -432,6 +466,6 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
     );
     // -icount shift=0: one instruction per ns of virtual time.
     let per_period: Vec<u32> = run.instructions.iter().map(|n| (n + 500) / 1000).collect();
-    let host = host_jump(&out.join("host"), &per_period);
+    let host = host_jumps(&out, &per_period);
     judge("cortex-m3", &run.summary, &host, &recs);
 }
