@@ -118,11 +118,29 @@ where
     C: Clock,
     B: Board,
 {
+    run_with(bus, board, |_| {})
+}
+
+/// [`run`] with the product configuration changed by `adjust` (the ATmega128's path
+/// measurement, which tolerates overruns: docs/firmware.md §10). A function, not a
+/// configuration: the ~230-byte configuration is made inside [`product_firmware_with`]'s
+/// frame and does not stay in the loop's.
+pub fn run_with<U, D, C, B>(
+    bus: &mut BusMaster<U, D, C>,
+    board: &mut B,
+    adjust: fn(&mut FirmwareConfig),
+) -> StartupError<U::Error>
+where
+    U: Read + Write + ReadReady,
+    D: OutputPin,
+    C: Clock,
+    B: Board,
+{
     if let Err(e) = bus.start() {
         board.telemetry(&[STARTUP_REFUSED, e.id]);
         return e;
     }
-    let mut fw = product_firmware();
+    let mut fw = product_firmware_with(adjust);
     let mut operator = JumpOperator::default();
     board.ticks().discard_ticks();
     loop {
@@ -136,13 +154,16 @@ where
 /// (`Gait::product_default`, gaits/default.toml), from the compile-time f32 tables, built in its own frame: the start-up config
 /// and gait (~460 B) would otherwise stay in the caller's frame beside `Firmware` for the
 /// whole run (the ATmega128's 4 KB of RAM, docs/firmware.md §10).
-#[inline(never)]
 pub fn product_firmware() -> Firmware {
-    Firmware::new(
-        FirmwareConfig::default(),
-        &Params::as_built_f32(),
-        Gait::product_default_f32(),
-    )
+    product_firmware_with(|_| {})
+}
+
+/// [`product_firmware`] with its configuration changed by `adjust`.
+#[inline(never)]
+pub fn product_firmware_with(adjust: fn(&mut FirmwareConfig)) -> Firmware {
+    let mut config = FirmwareConfig::default();
+    adjust(&mut config);
+    Firmware::new(config, &Params::as_built_f32(), Gait::product_default_f32())
 }
 
 /// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, telemetry.

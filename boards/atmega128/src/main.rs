@@ -30,8 +30,20 @@ pub extern "C" fn main() -> ! {
         BusConfig::default(),
     );
     // Returns only if start-up refused (the marker and the servo's ID went out first).
-    let _refusal = app::run(&mut bus, &mut board::Hooks { clock: &clock });
+    let _refusal = app::run_with(&mut bus, &mut board::Hooks { clock: &clock }, configure);
     board::halt()
+}
+
+/// The product configuration as it is; with `measure-paths`, OVERRUN only past 10 periods,
+/// so that a chip that cannot keep 10 ms still runs the whole jump's code paths (takeoff with
+/// the heel up, the liftoff test, flight, the impacts) for their stack and cycles, at its own
+/// pace. Not an image to fly.
+#[cfg(not(feature = "synthetic"))]
+fn configure(_config: &mut brail_firmware::FirmwareConfig) {
+    #[cfg(feature = "measure-paths")]
+    {
+        _config.supervisor.overrun_factor = 10.0;
+    }
 }
 
 #[cfg(feature = "synthetic")]

@@ -1,0 +1,32 @@
+#!/usr/bin/env python3
+"""Compute cycles of each period by firmware phase, from tools/simavr/mil.c's --cycles file
+(one line per timing-pin pulse) and its --telemetry file (one 80-byte record per period, the
+phase in byte 8; docs/firmware.md §7), which it writes in the same order.
+
+Usage: phases.py CYCLES.txt TELEMETRY.bin"""
+import statistics
+import sys
+
+PHASES = ["Idle", "StandUp", "Ready", "Takeoff", "Flight", "Touchdown", "Standing", "Fault"]
+RECORD = 80
+
+
+def main():
+    cycles = [int(line) for line in open(sys.argv[1]) if line.strip().isdigit()]
+    tele = open(sys.argv[2], "rb").read()
+    if len(tele) % RECORD:
+        sys.exit(f"telemetry is not whole records: {len(tele)} bytes")
+    phases = [tele[i + 8] for i in range(0, len(tele), RECORD)]
+    if len(phases) != len(cycles):
+        sys.exit(f"{len(cycles)} pulses but {len(phases)} records")
+    by = {}
+    for c, p in zip(cycles, phases):
+        by.setdefault(p, []).append(c)
+    for p in sorted(by):
+        v = by[p]
+        name = PHASES[p] if p < len(PHASES) else f"phase {p}"
+        print(f"  {name:<9} periods {len(v):4d}  min {min(v)}  median {int(statistics.median(v))}"
+              f"  max {max(v)} cycles")
+
+
+main()
