@@ -51,26 +51,29 @@ fn configure(_config: &mut brail_firmware::FirmwareConfig) {
 pub extern "C" fn main() -> ! {
     use brail_firmware::app::TickSource;
     use brail_firmware::io::{Command, PeriodInput, ServoFeedback, ServoReadings};
+    use brail_protocol::units;
     board::init();
     let clock = board::TickClock::new();
     let mut fw = app::product_firmware();
-    let posture = fw.gait().initial_posture;
     let mut time_us = 0u32;
     let mut k = 0u16;
     loop {
         let overran = clock.wait_tick();
         time_us = time_us.wrapping_add(10_000);
         k = k.wrapping_add(1);
-        // The gait's initial posture as each servo reports it (the left-leg servos are
-        // mirrored: position, speed and load directions flip), with a one-tick dither and
-        // small speed/load readings, so that StandUp reaches Ready and the jump runs through
-        // takeoff, flight and touchdown instead of faulting on leg disagreement.
+        // The joints on the gait (`synthetic_joints`) as each servo reports them (the
+        // left-leg servos are mirrored: position, speed and load directions flip), with a
+        // one-tick dither and small load readings, so that StandUp reaches Ready and the jump
+        // runs through takeoff (the heel lifts in the observer), the liftoff, flight and
+        // touchdown instead of faulting on leg disagreement.
+        let (theta, rate) = synthetic_joints(fw.gait(), k);
         let feedback = core::array::from_fn(|i| {
             let cal = &fw.config.calibration[i];
+            let j = cal.joint.index();
             let direction = |cw: bool| if cw { 1024 } else { 0 };
             Some(ServoFeedback {
-                present_position: cal.position_register(posture[cal.joint.index()]) + (k & 1),
-                present_speed: (k % 4) | direction(cal.sign < 0),
+                present_position: cal.position_register(theta[j]) + (k & 1),
+                present_speed: units::rad_s_to_present_speed(cal.to_joint(rate[j])),
                 present_load: (k % 100) | direction(cal.sign > 0),
             })
         });
@@ -82,7 +85,7 @@ pub extern "C" fn main() -> ! {
             },
             command: match k {
                 2 => Command::StandUp,
-                300 => Command::Jump,
+                JUMP_PERIOD => Command::Jump,
                 _ => Command::None,
             },
         };
@@ -100,6 +103,29 @@ pub extern "C" fn main() -> ! {
         if overran {
             board::telemetry_try_write(0xEE);
         }
+    }
+}
+
+/// The synthetic image's jump command period.
+#[cfg(feature = "synthetic")]
+const JUMP_PERIOD: u16 = 300;
+
+/// The joints of the synthetic feedback at period `k`: the initial posture, from
+/// [`JUMP_PERIOD`] the takeoff gait, then the flight gait, then the touchdown posture, each
+/// at the gait time (θ_b, θ̇_b). The shape follows the gait exactly, so the observer's heel
+/// lifts and its liftoff test finds the liftoff as in a jump.
+#[cfg(feature = "synthetic")]
+fn synthetic_joints(g: &brail_firmware::gait::Gait<f32>, k: u16) -> ([f32; 3], [f32; 3]) {
+    if k < JUMP_PERIOD {
+        return (g.initial_posture, [0.0; 3]);
+    }
+    let t = (k - JUMP_PERIOD) as f32 * 0.01;
+    if t < g.takeoff_end {
+        g.takeoff.position_and_rate(t)
+    } else if t < g.touchdown_start {
+        g.flight.position_and_rate(t - g.takeoff_end)
+    } else {
+        (g.touchdown.start().theta, [0.0; 3])
     }
 }
 
