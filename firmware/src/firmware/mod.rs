@@ -122,20 +122,34 @@ struct ActuatorLag {
     step: f32,
     /// τ/T (1 − e^(−T/τ)): the weight of the present torque in the mean over the next period.
     mean: f32,
+    /// step / (1 − mean): how much further the torque has moved at the period's end than on
+    /// the period's mean ([`Self::end_acceleration`]).
+    end_over_mean: f32,
 }
 
 impl ActuatorLag {
     fn new(tau: f32, period: f32) -> Self {
+        let step = lag_step(tau, period);
+        let mean = if tau > 0.0 && period > 0.0 {
+            tau / period * (1.0 - libm::expf(-period / tau))
+        } else {
+            0.0
+        };
         ActuatorLag {
             tau,
             period,
-            step: lag_step(tau, period),
-            mean: if tau > 0.0 && period > 0.0 {
-                tau / period * (1.0 - libm::expf(-period / tau))
-            } else {
-                0.0
-            },
+            step,
+            mean,
+            end_over_mean: if mean < 1.0 { step / (1.0 - mean) } else { 0.0 },
         }
+    }
+
+    /// The shape acceleration at a period's end from the law's predictions at its start (`a0`,
+    /// the servos' torque τ0 then) and over it (`a_mean`, the mean torque), at that state: θ̈_b
+    /// is affine in the torque, and the lag moves the torque from τ0 toward the command u along
+    /// one direction, τ_end − τ0 = step (u − τ0) and τ_mean − τ0 = (1 − mean)(u − τ0).
+    fn end_acceleration(&self, a0: f32, a_mean: f32) -> f32 {
+        a0 + (a_mean - a0) * self.end_over_mean
     }
 }
 
@@ -588,9 +602,12 @@ impl Firmware {
         }
     }
 
-    /// Rates that came from position differences, refined with the accelerations the model
-    /// gives at the start and the end of the period for the torques the servos gave then
-    /// (`joints::refine_rate`, docs/firmware.md §Sensing).
+    /// Rates that came from position differences, refined with the accelerations at the start
+    /// and the end of the period (`joints::refine_rate`, docs/firmware.md §Sensing): the law's
+    /// start prediction, and the end one from it and the law's mean prediction through the
+    /// servos' lag ([`ActuatorLag::end_acceleration`]), both at the previous period's state.
+    /// (Evaluating the model again at the new state, two passes, cost ≈ 100 k cycles a takeoff
+    /// period on the ATmega128 and landed fewer sweep runs: docs/firmware.md §10, round 6.)
     #[inline(never)]
     fn refine_rates(&mut self, s: &joints::SensingResult, dt: f32) -> [f32; JOINT_COUNT] {
         let mut omega = s.sample.rate;
@@ -600,49 +617,24 @@ impl Firmware {
         if s.sample.rate_from_position == 0 || !l.torque_on {
             return omega;
         }
-        let theta1 = self.observer.theta1 + self.observer.theta1_dot * dt;
-        let theta_b = s.sample.theta;
         let sat_rate = self.config.sensing.speed_saturation_units as f32
             * brail_protocol::units::RAD_S_PER_SPEED_UNIT;
-        let theta = [theta1, theta_b[0], theta_b[1], theta_b[2]];
-        if !theta.iter().all(|v| v.is_finite()) {
-            return s.sample.rate;
-        }
-        let cfg = Configuration::new(&theta);
-        let mut dynamics: Option<PhaseDynamics<f32>> = None;
-        // Two passes: the end acceleration depends (through V) on the end rates; the
-        // configuration and M are the same in both.
-        for _ in 0..2 {
-            let theta_dot = [self.observer.theta1_dot, omega[0], omega[1], omega[2]];
-            if !theta_dot.iter().all(|v| v.is_finite()) {
-                return s.sample.rate;
+        for j in 0..JOINT_COUNT {
+            let mean = s.sample.mean_rate[j];
+            if s.sample.rate_from_position & (1 << j) == 0 || !mean.is_finite() {
+                continue;
             }
-            let at_rates = match &dynamics {
-                None => PhaseDynamics::new(&self.model, l.support, &cfg, &theta_dot),
-                Some(d) => d.with_rates(&self.model, &cfg, &theta_dot),
-            };
-            let dynamics = dynamics.insert(at_rates);
-            let Some((a1, _)) =
-                dynamics.shape_acceleration(&self.actuator_torque, l.heel_held, 0.0)
-            else {
-                return s.sample.rate;
-            };
-            for j in 0..JOINT_COUNT {
-                let mean = s.sample.mean_rate[j];
-                if s.sample.rate_from_position & (1 << j) == 0 || !mean.is_finite() {
-                    continue;
+            let bound = (s.sample.saturated & (1 << j) != 0).then(|| {
+                if s.sample.rate_register[j] < 0.0 {
+                    -sat_rate
+                } else {
+                    sat_rate
                 }
-                let bound = (s.sample.saturated & (1 << j) != 0).then(|| {
-                    if s.sample.rate_register[j] < 0.0 {
-                        -sat_rate
-                    } else {
-                        sat_rate
-                    }
-                });
-                let w = joints::refine_rate(mean, l.accel_start[j], a1[j], dt, bound);
-                if w.is_finite() {
-                    omega[j] = w;
-                }
+            });
+            let a1 = self.lag.end_acceleration(l.accel_start[j], l.accel[j]);
+            let w = joints::refine_rate(mean, l.accel_start[j], a1, dt, bound);
+            if w.is_finite() {
+                omega[j] = w;
             }
         }
         self.sensing.set_latest_rates(&omega);

@@ -347,3 +347,32 @@ fn an_unseen_liftoff_is_not_a_touchdown() {
         "the observer waited for the liftoff at least one period"
     );
 }
+
+/// The lag's end acceleration: for a = τ (any affine map gives the same), a torque moving from
+/// τ0 toward u as τ(t) = u + (τ0 − u) e^(−t/T), the end value from the start value and the
+/// period's mean, for the default lag, a slow one and none.
+#[test]
+fn the_end_acceleration_follows_the_lag_from_the_start_and_the_mean() {
+    for tau in [0.004f32, 0.02, 0.0] {
+        let lag = ActuatorLag::new(tau, 0.01);
+        let (t0, u) = (-1.5f64, 4.0f64);
+        let at = |t: f64| {
+            if tau > 0.0 {
+                u + (t0 - u) * (-t / tau as f64).exp()
+            } else {
+                u
+            }
+        };
+        let n = 10_000;
+        let mean = (0..n)
+            .map(|k| at((k as f64 + 0.5) * 0.01 / n as f64))
+            .sum::<f64>()
+            / n as f64;
+        let end = lag.end_acceleration(t0 as f32, mean as f32) as f64;
+        assert!(
+            (end - at(0.01)).abs() < 1e-5,
+            "τ = {tau}: {end} vs {}",
+            at(0.01)
+        );
+    }
+}
