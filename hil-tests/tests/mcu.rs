@@ -269,6 +269,19 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         "atmega128: stack margin {margin} B over the periods run (below 0 it ran into static \
          RAM; 256 B are required)\n{stdout}"
     );
+    // The chip's receiver holds 2 bytes and a third in the shift register; simavr's FIFO
+    // holds 64, so the driver counts the replies that would have overrun the chip.
+    let overran: u32 = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("bus receive: "))
+        .and_then(|l| l.split("; ").nth(1))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect("the driver counts the replies past the chip's receive buffer");
+    assert_eq!(
+        overran, 0,
+        "atmega128: replies that would overrun the chip's USART0 receiver\n{stdout}"
+    );
     // Lockstep: the same bytes at the same emulated times, whatever the host did meanwhile.
     let (mcu2, tele2, _) = avr_run(&driver, &elf, &out.join("b"));
     assert!(

@@ -14,7 +14,8 @@
  *
  * Also: USART1 (telemetry) to FILE, and the cycles between the edges of the timing pin PB5
  * (the compute part of each period) one per line to the cycles FILE, with a summary line
- * "compute cycles: periods N min A median B max C" on standard output. */
+ * "compute cycles: periods N min A median B max C" on standard output, and how many replies
+ * would have overrun the chip's receiver ("bus receive: ..."). */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -77,11 +78,42 @@ static void on_bus_tx(struct avr_irq_t *irq, uint32_t value, void *param) {
     }
 }
 
+/* USART0's receive FIFO in simavr (64 bytes) and the most reply bytes ever waiting in it
+ * unread as the next one is raised. A byte is raised one simavr byte time before its stop
+ * bit, so the previous one, raised 16 cycles less than that before, is still incomplete:
+ * n waiting is n - 1 complete bytes. The ATmega128 holds 2 in UDR0's FIFO and a third in the
+ * shift register, and sets DOR at the next start bit: more than 3 waiting is a data overrun
+ * on the chip, which simavr's deep FIFO hides. */
+static avr_uart_t *bus_uart;
+static unsigned max_waiting, reply_waiting, replies, overrun_replies;
+
 static avr_cycle_count_t raise_reply(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)param, (void)when;
-    while (reply_next < reply_len && reply_at[reply_next] <= a->cycle)
+    while (reply_next < reply_len && reply_at[reply_next] <= a->cycle) {
+        if (bus_uart) {
+            unsigned waiting = (unsigned)(bus_uart->input.write - bus_uart->input.read) &
+                               (uart_fifo_fifo_size - 1);
+            if (waiting > max_waiting)
+                max_waiting = waiting;
+            if (reply_next == 0)
+                reply_waiting = 0;
+            if (waiting > reply_waiting)
+                reply_waiting = waiting;
+            if (reply_next + 1 == reply_len) {
+                replies++;
+                overrun_replies += reply_waiting > 3;
+            }
+        }
         avr_raise_irq(bus_rx, reply[reply_next++]);
+    }
     return reply_next < reply_len ? reply_at[reply_next] : 0;
+}
+
+static avr_uart_t *find_uart(avr_t *a, char name) {
+    for (avr_io_t *io = a->io_port; io; io = io->next)
+        if (io->kind && !strcmp(io->kind, "uart") && ((avr_uart_t *)io)->name == name)
+            return (avr_uart_t *)io;
+    return NULL;
 }
 
 static void write_all(int fd, const uint8_t *b, size_t n) {
@@ -260,6 +292,7 @@ int main(int argc, char **argv) {
 
     pid_t serve = start_serve(argv[i + 1]);
     bus_rx = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    bus_uart = find_uart(avr, '0');
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_bus_tx, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('1'), UART_IRQ_OUTPUT),
@@ -280,6 +313,9 @@ int main(int argc, char **argv) {
     }
     /* Static RAM from 0x100 (ATmega128 datasheet, data memory map), stack down from RAMEND. */
     long static_end = 0x100 + fw.datasize + fw.bsssize;
+    printf("bus receive: at most %u reply bytes queued as the next arrived; %u of %u replies "
+           "past the ATmega128's 2 + 1 (a data overrun on the chip)\n",
+           max_waiting, overrun_replies, replies);
     printf("stack peak %u bytes at 0x%x, static RAM %ld bytes, margin %ld\n",
            avr->ramend - st.min_sp, st.peak_pc, static_end - 0x100,
            (long)st.min_sp - static_end);

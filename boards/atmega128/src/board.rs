@@ -42,16 +42,18 @@ const TCNT1H: *mut u8 = 0x4D as *mut u8;
 const OCR1AL: *mut u8 = 0x4A as *mut u8;
 const OCR1AH: *mut u8 = 0x4B as *mut u8;
 const TIFR: *mut u8 = 0x56 as *mut u8;
+/// Status register (I/O 0x3F): bit 7 enables interrupts.
+const SREG: *mut u8 = 0x5F as *mut u8;
+const SREG_I: u8 = 1 << 7;
 
 /// UCSRnA bits: receive complete, transmit complete, data register empty, double speed,
 /// frame error, data overrun.
-const RXC: u8 = 1 << 7;
 const TXC: u8 = 1 << 6;
 const UDRE: u8 = 1 << 5;
-const FE: u8 = 1 << 4;
-const DOR: u8 = 1 << 3;
 const U2X: u8 = 1 << 1;
 /// UCSRnB: receiver and transmitter enable. UCSRnC: 8 data bits (UCSZ1:0 = 3).
+/// UCSRnB: RX Complete Interrupt Enable.
+const RXCIE: u8 = 1 << 7;
 const RXEN: u8 = 1 << 4;
 const TXEN: u8 = 1 << 3;
 const UCSZ_8BIT: u8 = 0b0000_0110;
@@ -69,8 +71,9 @@ pub const PERIOD_COUNTS: u16 = 2500;
 
 #[inline(always)]
 fn write(reg: *mut u8, v: u8) {
-    // SAFETY: `reg` is one of the memory-mapped registers above; the firmware is
-    // single-threaded and uses no interrupts, so there is no concurrent access.
+    // SAFETY: `reg` is one of the memory-mapped registers above. The one interrupt
+    // (`__vector_18`) touches UDR0 and the receive ring only, which the loop reads but never
+    // writes (UDR0 is read in the interrupt alone once it is enabled).
     unsafe { reg.write_volatile(v) }
 }
 
@@ -104,6 +107,9 @@ pub fn init() {
         write(c, UCSZ_8BIT);
         write(b, RXEN | TXEN);
     }
+    // The bus's bytes are taken by the RX Complete interrupt (`__vector_18`).
+    write(UCSR0B, RXCIE | RXEN | TXEN);
+    write(SREG, read(SREG) | SREG_I);
     write(TCCR1A, 0);
     let top = PERIOD_COUNTS - 1;
     write(OCR1AH, (top >> 8) as u8);
@@ -188,15 +194,64 @@ impl brail_firmware::bus::Clock for TickClock {
     }
 }
 
-/// USART0 (bus): one byte if received, `Err(byte)` on a framing or overrun error.
-fn bus_read() -> Option<Result<u8, u8>> {
-    let a = read(UCSR0A);
-    if a & RXC == 0 {
-        return None;
+/// USART0's received bytes, put there by the RX Complete interrupt. The chip holds two bytes
+/// (and a third in the shift register); at 1 Mbit/s a byte comes every 160 cycles and the
+/// master's decoding takes about twice that, so polled, every reply overran from its fourth
+/// byte (tools/simavr/mil.c's count: 125 of 125 replies, docs/firmware.md §11). 32 bytes hold
+/// the longest reply the master asks for (25 bytes, a start-up READ) with room.
+const RX_RING: usize = 32;
+static mut RX_BYTES: [u8; RX_RING] = [0; RX_RING];
+/// Next slot the interrupt writes; only the interrupt writes it.
+static mut RX_HEAD: u8 = 0;
+/// Next slot the loop reads; only the loop writes it.
+static mut RX_TAIL: u8 = 0;
+
+/// USART0 RX Complete (vector 18 of the ATmega128's table, avr-libc's `USART0_RX_vect`): the
+/// byte into the ring. A byte with a framing or overrun error goes in as received (the packet
+/// checksum rejects it); with the ring full it is dropped, and the reply fails its length or
+/// checksum the same way.
+#[no_mangle]
+pub unsafe extern "avr-interrupt" fn __vector_18() {
+    // SAFETY: interrupts do not nest (the I bit is clear inside), so this is the only writer
+    // of RX_HEAD and of the ring's free slots; the loop reads RX_HEAD with one byte access.
+    unsafe {
+        let b = UDR0.read_volatile();
+        let head = core::ptr::addr_of!(RX_HEAD).read_volatile();
+        let next = (head + 1) % RX_RING as u8;
+        if next != core::ptr::addr_of!(RX_TAIL).read_volatile() {
+            core::ptr::addr_of_mut!(RX_BYTES)
+                .cast::<u8>()
+                .add(head as usize)
+                .write_volatile(b);
+            core::ptr::addr_of_mut!(RX_HEAD).write_volatile(next);
+        }
     }
-    let bad = a & (FE | DOR) != 0;
-    let b = read(UDR0);
-    Some(if bad { Err(b) } else { Ok(b) })
+}
+
+/// USART0 (bus): the oldest received byte, if any.
+fn bus_read() -> Option<u8> {
+    // SAFETY: the loop is the only writer of RX_TAIL; a slot between RX_TAIL and RX_HEAD is
+    // complete (the interrupt writes the byte before it moves RX_HEAD past it).
+    unsafe {
+        let tail = core::ptr::addr_of!(RX_TAIL).read_volatile();
+        if tail == core::ptr::addr_of!(RX_HEAD).read_volatile() {
+            return None;
+        }
+        let b = core::ptr::addr_of!(RX_BYTES)
+            .cast::<u8>()
+            .add(tail as usize)
+            .read_volatile();
+        core::ptr::addr_of_mut!(RX_TAIL).write_volatile((tail + 1) % RX_RING as u8);
+        Some(b)
+    }
+}
+
+/// USART0 (bus): a received byte is waiting.
+fn bus_ready() -> bool {
+    // SAFETY: one-byte reads of the two indices (see `bus_read`).
+    unsafe {
+        core::ptr::addr_of!(RX_TAIL).read_volatile() != core::ptr::addr_of!(RX_HEAD).read_volatile()
+    }
 }
 
 /// USART0: queue one byte (waits for room in the transmit buffer).
@@ -212,9 +267,10 @@ fn bus_flush() {
     while read(UCSR0A) & TXC == 0 {}
 }
 
-/// USART0 as the bus master's UART. A byte with a framing or overrun error is passed on as
-/// received: the packet checksum rejects it as it would a bit error, and the master counts a
-/// corrupt reply instead of latching a hardware fault.
+/// USART0 as the bus master's UART, receiving through the interrupt's ring. A byte with a
+/// framing or overrun error is passed on as received: the packet checksum rejects it as it
+/// would a bit error, and the master counts a corrupt reply instead of latching a hardware
+/// fault.
 pub struct BusUart;
 
 impl embedded_io::ErrorType for BusUart {
@@ -229,7 +285,7 @@ impl embedded_io::Read for BusUart {
         };
         loop {
             if let Some(b) = bus_read() {
-                *slot = b.unwrap_or_else(|bad| bad);
+                *slot = b;
                 return Ok(1);
             }
         }
@@ -238,7 +294,7 @@ impl embedded_io::Read for BusUart {
 
 impl embedded_io::ReadReady for BusUart {
     fn read_ready(&mut self) -> Result<bool, Self::Error> {
-        Ok(read(UCSR0A) & RXC != 0)
+        Ok(bus_ready())
     }
 }
 

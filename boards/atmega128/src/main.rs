@@ -11,6 +11,8 @@
 //! without a bus (the cycle measurements of `tools/simavr/cycles.c`).
 #![no_std]
 #![no_main]
+// The bus's RX Complete interrupt (board.rs).
+#![feature(abi_avr_interrupt)]
 
 mod board;
 

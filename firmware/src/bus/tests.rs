@@ -26,6 +26,8 @@ struct Wire {
     /// The reply script restarts at every send (a servo answering each instruction).
     script: Vec<(u32, u8)>,
     sent_at: u32,
+    /// µs the master spends per byte read (a chip slower than the wire).
+    read_cost: u32,
 }
 
 #[derive(Clone)]
@@ -78,6 +80,8 @@ impl embedded_io::Read for Hw {
                     buf[n] = b;
                     n += 1;
                     w.rx.pop_front();
+                    let later = w.now.get() + w.read_cost;
+                    w.now.set(later);
                 }
                 _ => break,
             }
@@ -170,6 +174,29 @@ fn read_returns_exactly_the_parameters_of_the_matching_reply() {
         Ok(StatusError::NONE)
     );
     assert_eq!(out, [0x00, 0x02, 0x2C, 0x05, 0x64, 0x00]);
+}
+
+/// A reply whose bytes all arrive before the deadline is read even when decoding them takes
+/// longer than their time on the wire (the ATmega128 queues them from its receive interrupt
+/// and decodes at about 20 µs a byte): the deadline is on the arrival, not the decoding.
+#[test]
+fn a_reply_in_time_is_read_however_slowly_it_is_decoded() {
+    let reply = [
+        0xFF, 0xFF, 0x01, 0x08, 0x00, 0x00, 0x02, 0x2C, 0x05, 0x64, 0x00, 0x5F,
+    ];
+    let (h, mut t) = hw(&timed(20, &reply));
+    h.0.borrow_mut().read_cost = 60;
+    let mut out = [0u8; 6];
+    assert_eq!(
+        t.read(1, ct::PRESENT_POSITION, &mut out, &timing()),
+        Ok(StatusError::NONE)
+    );
+    assert_eq!(out, [0x00, 0x02, 0x2C, 0x05, 0x64, 0x00]);
+    let w = h.0.borrow();
+    assert!(
+        w.now.get() - w.sent_at > timing().reply_timeout_us(12),
+        "decoded past the deadline"
+    );
 }
 
 #[test]

@@ -243,16 +243,19 @@ where
         let mut chunk = [0u8; 16];
         loop {
             let now = self.clock.now_us();
-            if deadline.expired(now) {
-                return Err(if mismatched {
-                    BusError::Unexpected { id }
-                } else if garbage {
-                    BusError::Corrupt { id }
-                } else {
-                    BusError::Timeout { id }
-                });
-            }
+            // The deadline is on the bytes' arrival, not on their decoding: bytes already
+            // received are decoded first (on the ATmega128 a byte's decoding takes longer than
+            // its 10 µs on the wire, and the board queues them).
             if !self.uart.read_ready().map_err(BusError::Io)? {
+                if deadline.expired(now) {
+                    return Err(if mismatched {
+                        BusError::Unexpected { id }
+                    } else if garbage {
+                        BusError::Corrupt { id }
+                    } else {
+                        BusError::Timeout { id }
+                    });
+                }
                 continue;
             }
             let k = self.uart.read(&mut chunk).map_err(BusError::Io)?;
