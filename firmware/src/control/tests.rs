@@ -261,25 +261,34 @@ fn toe_reaction_direct(
     ]
 }
 
+/// State k of a fixed pseudo-random set around the stance posture, with rates and commanded
+/// shape accelerations of a jump's size (the takeoff reaches ~15 rad/s and ~1000 rad/s²):
+/// (θ, θ̇, a_b).
+fn jump_sized_state(k: u32) -> ([f64; 4], [f64; 4], [f64; 3]) {
+    let u = |i: u32| ((k.wrapping_mul(2654435761).rotate_left(i * 7) % 2001) as f64 / 1000.0) - 1.0;
+    (
+        [
+            0.3 * u(1),
+            2.36 + 0.5 * u(2),
+            -1.52 + 0.5 * u(3),
+            1.53 + 0.5 * u(4),
+        ],
+        [5.0 * u(5), 15.0 * u(6), 15.0 * u(7), 15.0 * u(8)],
+        [1000.0 * u(9), 1000.0 * u(10), 1000.0 * u(11)],
+    )
+}
+
 #[test]
 fn the_affine_toe_reaction_equals_the_direct_one() {
     let model = Model::<f32>::new(&Params::table_i());
     let weight = model.mass * model.params.gravity;
     let mut worst = 0.0f32;
     let mut cases = 0;
-    // Postures around the stance posture, rates and commands of a jump's size (the takeoff
-    // reaches ~15 rad/s and ~1000 rad/s²), both heel modes and both sides of the heel switch.
+    // Both heel modes and both sides of the heel switch.
     for k in 0..400u32 {
-        let u =
-            |i: u32| ((k.wrapping_mul(2654435761).rotate_left(i * 7) % 2001) as f32 / 1000.0) - 1.0;
-        let theta = [
-            0.3 * u(1),
-            2.36 + 0.5 * u(2),
-            -1.52 + 0.5 * u(3),
-            1.53 + 0.5 * u(4),
-        ];
-        let theta_dot = [5.0 * u(5), 15.0 * u(6), 15.0 * u(7), 15.0 * u(8)];
-        let a_b = [1000.0 * u(9), 1000.0 * u(10), 1000.0 * u(11)];
+        let (theta, theta_dot, a_b) = jump_sized_state(k);
+        let (theta, theta_dot) = (theta.map(|v| v as f32), theta_dot.map(|v| v as f32));
+        let a_b = a_b.map(|v| v as f32);
         let cfg = Configuration::new(&theta);
         let d = PhaseDynamics::new(&model, Support::Stance, &cfg, &theta_dot);
         for held in [true, false] {
@@ -308,16 +317,7 @@ fn f32_law_torques_are_within_1e_3_of_the_f64_model() {
     let m32 = Model::<f32>::new(&Params::table_i());
     let mut worst = 0.0f64;
     for k in 0..400u32 {
-        let u =
-            |i: u32| ((k.wrapping_mul(2654435761).rotate_left(i * 7) % 2001) as f64 / 1000.0) - 1.0;
-        let theta = [
-            0.3 * u(1),
-            2.36 + 0.5 * u(2),
-            -1.52 + 0.5 * u(3),
-            1.53 + 0.5 * u(4),
-        ];
-        let theta_dot = [5.0 * u(5), 15.0 * u(6), 15.0 * u(7), 15.0 * u(8)];
-        let a_b = [1000.0 * u(9), 1000.0 * u(10), 1000.0 * u(11)];
+        let (theta, theta_dot, a_b) = jump_sized_state(k);
         for support in [Support::Stance, Support::Flight] {
             let d64 = PhaseDynamics::new(&m64, support, &Configuration::new(&theta), &theta_dot);
             let d32 = PhaseDynamics::new(

@@ -218,6 +218,25 @@ pub fn sqrt_f32(x: f32) -> f32 {
 mod tests {
     use super::*;
 
+    /// The largest error of an f32 pair against libm's f64 over [−50, 50] in steps of 3.7e-4,
+    /// and where.
+    fn worst_error(f: fn(f32) -> (f32, f32)) -> (f64, f32) {
+        let (mut worst, mut at) = (0.0f64, 0.0f32);
+        let mut x = -50.0f32;
+        while x < 50.0 {
+            let (s, c) = f(x);
+            let xd = x as f64;
+            let e = (s as f64 - libm::sin(xd))
+                .abs()
+                .max((c as f64 - libm::cos(xd)).abs());
+            if e > worst {
+                (worst, at) = (e, x);
+            }
+            x += 0.000_37;
+        }
+        (worst, at)
+    }
+
     #[test]
     fn sqrt_f32_is_within_two_ulp_of_f64() {
         // Every 997th positive finite f32, subnormals included.
@@ -235,17 +254,8 @@ mod tests {
 
     #[test]
     fn f32_matches_libm_to_a_few_ulp() {
-        let mut worst = 0.0f64;
-        let mut x = -50.0f32;
-        while x < 50.0 {
-            let (s, c) = sin_cos_f32(x);
-            let xd = x as f64;
-            worst = worst
-                .max((s as f64 - libm::sin(xd)).abs())
-                .max((c as f64 - libm::cos(xd)).abs());
-            x += 0.000_37;
-        }
-        assert!(worst < 3e-7, "worst error {worst:e}");
+        let (worst, at) = worst_error(sin_cos_f32);
+        assert!(worst < 3e-7, "worst error {worst:e} at {at}");
         assert!(sin_cos_f32(f32::NAN).0.is_nan());
         assert!(sin_cos_f32(f32::INFINITY).1.is_nan());
         assert!(sin_cos_f32(-2e4).0.is_nan());
@@ -258,19 +268,7 @@ mod tests {
 
     #[test]
     fn fixed_is_within_2e_5_of_libm() {
-        let (mut worst, mut at) = (0.0f64, 0.0f32);
-        let mut x = -50.0f32;
-        while x < 50.0 {
-            let (s, c) = sin_cos_fixed(x);
-            let xd = x as f64;
-            let e = (s as f64 - libm::sin(xd))
-                .abs()
-                .max((c as f64 - libm::cos(xd)).abs());
-            if e > worst {
-                (worst, at) = (e, x);
-            }
-            x += 0.000_37;
-        }
+        let (worst, at) = worst_error(sin_cos_fixed);
         assert!(worst < 2e-5, "worst error {worst:e} at {at}");
         // The quadrant edges, where the remainder's magnitude is at its largest.
         for k in -40..40 {
