@@ -241,12 +241,16 @@ where
         let mut garbage = false;
         let mut mismatched = false;
         let mut chunk = [0u8; 16];
+        let mut now = self.clock.now_us();
         loop {
-            let now = self.clock.now_us();
             // The deadline is on the bytes' arrival, not on their decoding: bytes already
             // received are decoded first (on the ATmega128 a byte's decoding takes longer than
-            // its 10 µs on the wire, and the board queues them).
+            // its 10 µs on the wire, and the board queues them). So the clock is read only
+            // while waiting (≈ 150 cycles a reading on the ATmega128); a queued byte's time,
+            // for the decoder's 100 ms inter-byte rule, is the last reading, older by at most
+            // the queue's decoding.
             if !self.uart.read_ready().map_err(BusError::Io)? {
+                now = self.clock.now_us();
                 if deadline.expired(now) {
                     return Err(if mismatched {
                         BusError::Unexpected { id }
