@@ -278,17 +278,24 @@ impl embedded_io::ErrorType for BusUart {
 }
 
 impl embedded_io::Read for BusUart {
-    /// One byte per call (blocking until it arrives): the master asks `read_ready` first.
+    /// The bytes queued, up to `buf.len()` (blocking until one arrives): the master asks
+    /// `read_ready` first, and decodes what it gets together.
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        let Some(slot) = buf.first_mut() else {
+        let Some((first, rest)) = buf.split_first_mut() else {
             return Ok(0);
         };
-        loop {
+        *first = loop {
             if let Some(b) = bus_read() {
-                *slot = b;
-                return Ok(1);
+                break b;
             }
+        };
+        let mut n = 1;
+        for slot in rest {
+            let Some(b) = bus_read() else { break };
+            *slot = b;
+            n += 1;
         }
+        Ok(n)
     }
 }
 

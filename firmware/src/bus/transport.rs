@@ -263,17 +263,17 @@ where
                 continue;
             }
             let k = self.uart.read(&mut chunk).map_err(BusError::Io)?;
-            let bytes = chunk.get(..k).unwrap_or(&[]);
-            for &b in bytes {
-                let mut out_event = self.rx.push(b, now).map(classify(id, out));
-                loop {
-                    match out_event {
-                        None => break,
-                        Some(Verdict::Done(result)) => return result.map_err(|e| e.into_error(id)),
-                        Some(Verdict::Other) => mismatched = true,
-                        Some(Verdict::Garbage) => garbage = true,
-                    }
-                    out_event = self.rx.poll().map(classify(id, out));
+            // The bytes read together, through the decoder's slice path (one gap check and
+            // no queue for them all), one event at a time.
+            let mut input = chunk.get(..k).unwrap_or(&[]);
+            loop {
+                let (used, event) = self.rx.decode(input, now);
+                input = input.get(used..).unwrap_or(&[]);
+                match event.map(classify(id, out)) {
+                    None => break,
+                    Some(Verdict::Done(result)) => return result.map_err(|e| e.into_error(id)),
+                    Some(Verdict::Other) => mismatched = true,
+                    Some(Verdict::Garbage) => garbage = true,
                 }
             }
             if garbage || mismatched {
