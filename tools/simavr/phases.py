@@ -17,6 +17,9 @@ def main():
     if len(tele) % RECORD:
         sys.exit(f"telemetry is not whole records: {len(tele)} bytes")
     phases = [tele[i + 8] for i in range(0, len(tele), RECORD)]
+    if len(cycles) == len(phases) + 1:
+        # The run ended after a period's compute and before its record went out.
+        cycles = cycles[:-1]
     if len(phases) != len(cycles):
         sys.exit(f"{len(cycles)} pulses but {len(phases)} records")
     by = {}
