@@ -121,8 +121,9 @@ pub const fn from_signed_magnitude(value: i16) -> u16 {
     }
 }
 
-/// Rounds a fraction of full scale (−1 ..= 1) to a signed magnitude in 1/1023 steps.
-fn fraction_to_signed(fraction: f32) -> i16 {
+/// Rounds a fraction of full scale (−1 ..= 1) to a signed magnitude in 1/1023 steps,
+/// saturated at ±1023 (NaN → 0). Symmetric: `fraction_to_signed(−x) == −fraction_to_signed(x)`.
+pub fn fraction_to_signed(fraction: f32) -> i16 {
     if fraction.is_nan() {
         return 0;
     }

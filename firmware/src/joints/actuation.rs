@@ -108,15 +108,16 @@ pub fn wheel_commands(
     tau: &[f32; JOINT_COUNT],
     volts: &[f32; SERVO_COUNT],
 ) -> [u16; SERVO_COUNT] {
-    // The fraction in the joint's frame, per joint and voltage: a joint's two servos usually
-    // report the same voltage and share the divide (~480 cycles on the ATmega128); the sign
-    // flip into a servo's frame is exact, so this is bit for bit the per-servo quotient.
-    let mut joint_fraction: [Option<(f32, f32)>; JOINT_COUNT] = [None; JOINT_COUNT];
+    // The command in the joint's frame, per joint and voltage: a joint's two servos usually
+    // report the same voltage and share the divide (~480 cycles on the ATmega128) and the
+    // rounding to 1/1023; the rounding is symmetric, so the sign flip into a servo's frame on
+    // the integer is bit for bit the per-servo rounding.
+    let mut joint_command: [Option<(f32, i16)>; JOINT_COUNT] = [None; JOINT_COUNT];
     core::array::from_fn(|i| {
         let cal = &table[i];
         let j = cal.joint.index();
-        let fraction = match joint_fraction[j] {
-            Some((v, f)) if v.to_bits() == volts[i].to_bits() => f,
+        let command = match joint_command[j] {
+            Some((v, c)) if v.to_bits() == volts[i].to_bits() => c,
             _ => {
                 let stall = actuation.stall.at(volts[i]);
                 // No stall torque (an unknown voltage): NaN, which encodes as stop.
@@ -125,10 +126,11 @@ pub fn wheel_commands(
                 } else {
                     f32::NAN
                 };
-                joint_fraction[j] = Some((volts[i], f));
-                f
+                let c = units::fraction_to_signed(f);
+                joint_command[j] = Some((volts[i], c));
+                c
             }
         };
-        units::fraction_to_wheel_command(cal.to_joint(fraction))
+        units::from_signed_magnitude(cal.apply_sign(command))
     })
 }

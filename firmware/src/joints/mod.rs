@@ -101,7 +101,9 @@ impl ServoCalibration {
         self.apply_sign(units::signed_magnitude(raw))
     }
 
-    fn apply_sign(&self, servo: i16) -> i16 {
+    /// A signed register value from the servo's frame to the joint's, or back (the sign flip
+    /// is its own inverse).
+    pub fn apply_sign(&self, servo: i16) -> i16 {
         if self.sign < 0 {
             -servo
         } else {
