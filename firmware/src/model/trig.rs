@@ -41,12 +41,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let s = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
     let c = 1.0 - 0.5 * z
         + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
-    match (k as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    in_quadrant((k as i64 & 3) as u8, s, c)
 }
 
 /// π/2 split for the f32 reduction: 1.5703125 has 8 significant bits, so k·PIO2F_HI is
@@ -79,7 +74,14 @@ pub fn sin_cos_f32(x: f32) -> (f32, f32) {
     let quadrant = shifted.to_bits() & 3;
     let k = shifted - ROUNDER_F32;
     let (s, c) = kernels_f32((x - k * PIO2F_HI) - k * PIO2F_LO);
-    match quadrant {
+    in_quadrant(quadrant as u8, s, c)
+}
+
+/// (sin x, cos x) from the kernels' (sin r, cos r) of the remainder r = x − q·π/2, by the
+/// quadrant q mod 4.
+#[inline(always)]
+fn in_quadrant<T: core::ops::Neg<Output = T>>(q: u8, s: T, c: T) -> (T, T) {
+    match q {
         0 => (s, c),
         1 => (c, -s),
         2 => (-s, -c),
@@ -144,17 +146,13 @@ pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
     }
     let u = (x * Q18_PER_RAD) as i32;
     let k = (u + (1 << 17)) >> 18;
-    let r = u - (k << 18); // the remainder, Q18 of a quarter turn: [−2¹⁷, 2¹⁷)
-                           // At most 2¹⁷ − 2 (π/4 within 1.2e-5 rad): its halves fit 16 bits.
+    // The remainder, Q18 of a quarter turn: [−2¹⁷, 2¹⁷); taken at most 2¹⁷ − 2 (π/4 within
+    // 1.2e-5 rad), so that its halves fit 16 bits.
+    let r = u - (k << 18);
     let (s, c) = kernels_q18(r.unsigned_abs().min((1 << 17) - 2));
     let s = if r < 0 { -s } else { s };
     let (s, c) = (from_fixed(s, 18), from_fixed(c as i32, 17));
-    match k & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    in_quadrant((k & 3) as u8, s, c)
 }
 
 /// sin and cos of a quarter turn times a/2¹⁸, a ≤ 2¹⁷ − 2: (sin Q18, cos Q17).
