@@ -617,8 +617,7 @@ impl Firmware {
         if s.sample.rate_from_position == 0 || !l.torque_on {
             return omega;
         }
-        let sat_rate = self.config.sensing.speed_saturation_units as f32
-            * brail_protocol::units::RAD_S_PER_SPEED_UNIT;
+        let sat_rate = self.config.sensing.saturation_rate();
         for j in 0..JOINT_COUNT {
             let mean = s.sample.mean_rate[j];
             if s.sample.rate_from_position & (1 << j) == 0 || !mean.is_finite() {

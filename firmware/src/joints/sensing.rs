@@ -85,6 +85,13 @@ pub fn to_period_start(
     out
 }
 
+impl SensingConfig {
+    /// The Present Speed magnitude at which the register counts as saturated, rad/s.
+    pub fn saturation_rate(&self) -> f32 {
+        self.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT
+    }
+}
+
 impl Default for SensingConfig {
     fn default() -> Self {
         SensingConfig {
@@ -282,7 +289,7 @@ impl PeriodTimes {
             inv_dt: if dt > 0.0 { 1.0 / dt } else { 0.0 },
             half_dt: 0.5 * dt,
             quarter_dt: 0.25 * dt,
-            saturation_rate: cfg.speed_saturation_units as f32 * units::RAD_S_PER_SPEED_UNIT,
+            saturation_rate: cfg.saturation_rate(),
             consistency_rad: cfg.consistency_ticks * units::RAD_PER_POSITION_TICK,
         }
     }
@@ -496,8 +503,6 @@ impl Sensing {
             sample.theta[j] = theta;
             sample.rate_register[j] = reg;
             sample.rate[j] = rate;
-            // Each servo carries half the joint's torque (two per joint); Present Load is in
-            // 1/1023 of the stall torque ([EM] Present Load).
             sample.torque[j] = sums.load_torque * k.torque;
             sample.measured |= 1 << j;
             if from_pos {
@@ -585,10 +590,8 @@ impl Sensing {
         // quantisation and the trapezoid's error under a changing acceleration, which grows
         // with the change of rate (a quarter of |Δω|·dt covers a step in acceleration).
         let expected = times.half_dt * (prev.rate_register[j] + reg);
-        let miss = delta - expected;
-        let miss = if miss < 0.0 { -miss } else { miss };
-        let change = reg - prev.rate_register[j];
-        let change = if change < 0.0 { -change } else { change };
+        let miss = abs(delta - expected);
+        let change = abs(reg - prev.rate_register[j]);
         let tolerance = times.consistency_rad + change * times.quarter_dt;
         if miss <= tolerance {
             (reg, false, false)
