@@ -90,19 +90,17 @@ static unsigned max_waiting, reply_waiting, replies, overrun_replies;
 static avr_cycle_count_t raise_reply(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)param, (void)when;
     while (reply_next < reply_len && reply_at[reply_next] <= a->cycle) {
-        if (bus_uart) {
-            unsigned waiting = (unsigned)(bus_uart->input.write - bus_uart->input.read) &
-                               (uart_fifo_fifo_size - 1);
-            if (waiting > max_waiting)
-                max_waiting = waiting;
-            if (reply_next == 0)
-                reply_waiting = 0;
-            if (waiting > reply_waiting)
-                reply_waiting = waiting;
-            if (reply_next + 1 == reply_len) {
-                replies++;
-                overrun_replies += reply_waiting > 3;
-            }
+        unsigned waiting = (unsigned)(bus_uart->input.write - bus_uart->input.read) &
+                           (uart_fifo_fifo_size - 1);
+        if (waiting > max_waiting)
+            max_waiting = waiting;
+        if (reply_next == 0)
+            reply_waiting = 0;
+        if (waiting > reply_waiting)
+            reply_waiting = waiting;
+        if (reply_next + 1 == reply_len) {
+            replies++;
+            overrun_replies += reply_waiting > 3;
         }
         avr_raise_irq(bus_rx, reply[reply_next++]);
     }
@@ -293,6 +291,8 @@ int main(int argc, char **argv) {
     pid_t serve = start_serve(argv[i + 1]);
     bus_rx = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
     bus_uart = find_uart(avr, '0');
+    if (!bus_uart)
+        die("USART0 not found: the receive overrun count would be empty");
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_bus_tx, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('1'), UART_IRQ_OUTPUT),

@@ -46,14 +46,13 @@ const TIFR: *mut u8 = 0x56 as *mut u8;
 const SREG: *mut u8 = 0x5F as *mut u8;
 const SREG_I: u8 = 1 << 7;
 
-/// UCSRnA bits: receive complete, transmit complete, data register empty, double speed,
-/// frame error, data overrun.
+/// UCSRnA bits: transmit complete, data register empty, double speed.
 const TXC: u8 = 1 << 6;
 const UDRE: u8 = 1 << 5;
 const U2X: u8 = 1 << 1;
-/// UCSRnB: receiver and transmitter enable. UCSRnC: 8 data bits (UCSZ1:0 = 3).
 /// UCSRnB: RX Complete Interrupt Enable.
 const RXCIE: u8 = 1 << 7;
+/// UCSRnB: receiver and transmitter enable. UCSRnC: 8 data bits (UCSZ1:0 = 3).
 const RXEN: u8 = 1 << 4;
 const TXEN: u8 = 1 << 3;
 const UCSZ_8BIT: u8 = 0b0000_0110;
@@ -196,8 +195,8 @@ impl brail_firmware::bus::Clock for TickClock {
 
 /// USART0's received bytes, put there by the RX Complete interrupt. The chip holds two bytes
 /// (and a third in the shift register); at 1 Mbit/s a byte comes every 160 cycles and the
-/// master's decoding takes about twice that, so polled, every reply overran from its fourth
-/// byte (tools/simavr/mil.c's count: 125 of 125 replies, docs/firmware.md §11). 32 bytes hold
+/// master's decoding took about twice that, so polled, the replies overran from their fourth
+/// byte (tools/simavr/mil.c's count: 138 of 156, docs/firmware.md §11). 32 bytes hold
 /// the longest reply the master asks for (25 bytes, a start-up READ) with room.
 const RX_RING: usize = 32;
 static mut RX_BYTES: [u8; RX_RING] = [0; RX_RING];
