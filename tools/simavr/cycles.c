@@ -2,13 +2,16 @@
  * (PB5), as one would scope it on the board. Usage: cycles FIRMWARE.elf [PERIODS]
  * Prints one line per measured period ("cycles N"), the stack peak (lowest SP over the run,
  * every instruction stepped) against the static RAM, firmware restarts (PC back at 0: a
- * stack overflow), and a summary line. scripts/cycles wraps it. */
+ * stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
+ * environment, the telemetry USART's bytes go to FILE (and not to stdout): two builds that must
+ * compute the same are then compared byte for byte (docs/firmware.md §10). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "sim_avr.h"
 #include "sim_elf.h"
 #include "avr_ioport.h"
+#include "avr_uart.h"
 #include "atmega128.h"
 
 static avr_cycle_count_t rise;
@@ -29,6 +32,11 @@ static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     }
 }
 
+static void on_telemetry(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    fputc((int)(value & 0xFF), (FILE *)param);
+}
+
 static int cmp(const void *a, const void *b) {
     avr_cycle_count_t x = *(const avr_cycle_count_t *)a, y = *(const avr_cycle_count_t *)b;
     return (x > y) - (x < y);
@@ -43,6 +51,18 @@ int main(int argc, char **argv) {
     samples = calloc(wanted ? wanted : 1, sizeof *samples);
     elf_firmware_t fw;
     avr_t *avr = load_atmega128(argv[1], &fw);
+    const char *telemetry_path = getenv("TELEMETRY");
+    if (telemetry_path) {
+        FILE *f = fopen(telemetry_path, "wb");
+        if (!f) {
+            fprintf(stderr, "cannot write %s\n", telemetry_path);
+            return 1;
+        }
+        uint32_t flags = 0; /* no echo on stdout */
+        avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('1'), &flags);
+        avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('1'), UART_IRQ_OUTPUT),
+                                on_telemetry, f);
+    }
     int pin = getenv("TIMING_PIN") ? atoi(getenv("TIMING_PIN")) : 5;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), pin), on_pin, avr);
     avr_cycle_count_t limit = ATMEGA128_HZ * 600; /* ten emulated minutes at most */

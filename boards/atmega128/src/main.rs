@@ -94,14 +94,10 @@ pub extern "C" fn main() -> ! {
         board::timing_pin(true);
         let out = fw.period(&input);
         board::timing_pin(false);
-        for b in out
-            .actuator
-            .moving_speed
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-        {
-            while !board::telemetry_try_write(b) {}
-        }
+        // The whole record, as the product sends it: two builds that must compute the same
+        // (a float routine replaced, a refactoring) are compared on these bytes
+        // (tools/simavr/cycles.c, TELEMETRY=FILE).
+        board::telemetry_write(&out.telemetry.to_bytes());
         if overran {
             board::telemetry_try_write(0xEE);
         }
