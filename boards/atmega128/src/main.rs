@@ -13,8 +13,11 @@
 #![no_main]
 // The bus's RX Complete interrupt (board.rs).
 #![feature(abi_avr_interrupt)]
+// The float multiply, add and subtract in assembly (float.rs).
+#![feature(asm_experimental_arch)]
 
 mod board;
+mod float;
 
 use brail_firmware::app;
 #[cfg(not(feature = "synthetic"))]

@@ -1,0 +1,124 @@
+//! The ATmega128 image's own f32 multiply, add and subtract (boards/atmega128/src/fmul.s,
+//! fadd.s) against avr-libc's, bit for bit, on the emulated chip: `tools/simavr/float_check.c`
+//! is built with avr-gcc beside the board's assembly (renamed `fast_*`, so that avr-libc's
+//! routines are the reference) and run under `simavr -m atmega128`.
+//!
+//! `./scripts/test` installs avr-gcc, avr-libc and simavr and sets `BRAIL_MCU_REQUIRED=1`:
+//! then a missing tool fails the test. A plain `cargo test` without them skips, saying so.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Pairs per class and routine: 8 classes × 3 routines, ≈ 30 s of emulated time.
+const PAIRS_PER_CLASS: u32 = 20_000;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("hil-tests sits in the workspace")
+        .to_path_buf()
+}
+
+fn tools_present() -> bool {
+    let on_path = |tool: &str| {
+        std::env::var_os("PATH")
+            .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(tool).is_file()))
+    };
+    let missing: Vec<&str> = ["avr-gcc", "avr-objcopy", "simavr"]
+        .into_iter()
+        .filter(|t| !on_path(t))
+        .collect();
+    if missing.is_empty() {
+        return true;
+    }
+    let msg = format!("{missing:?} not found: run ./scripts/test (it installs them)");
+    assert!(std::env::var_os("BRAIL_MCU_REQUIRED").is_none(), "{msg}");
+    eprintln!("SKIPPED: {msg}");
+    false
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Assembles `source` and renames its routines to `fast_*`.
+fn board_object(dir: &Path, source: &str, routines: &[&str]) -> PathBuf {
+    let src = root().join("boards/atmega128/src").join(source);
+    let raw = dir.join(format!("{source}.raw.o"));
+    let renamed = dir.join(format!("{source}.o"));
+    run(Command::new("avr-gcc")
+        .args(["-mmcu=atmega128", "-c"])
+        .arg(&src)
+        .arg("-o")
+        .arg(&raw));
+    let mut objcopy = Command::new("avr-objcopy");
+    for r in routines {
+        objcopy.arg(format!("--redefine-sym=__{r}=fast_{r}"));
+    }
+    run(objcopy.arg(&raw).arg(&renamed));
+    renamed
+}
+
+/// The report's class lines: (name, tested, mismatches).
+fn classes(report: &str) -> Vec<(String, u32, u32)> {
+    report
+        .lines()
+        .filter_map(|line| {
+            let line = line.trim_end_matches('.');
+            let rest = line.split("class ").nth(1)?;
+            let words: Vec<&str> = rest.split_whitespace().collect();
+            match words.as_slice() {
+                [name, "tested", n, "mismatches", m] => {
+                    Some((name.to_string(), n.parse().ok()?, m.parse().ok()?))
+                }
+                _ => None,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn the_boards_float_routines_give_avr_libcs_results_bit_for_bit() {
+    if !tools_present() {
+        return;
+    }
+    let dir = root().join("target/avr-float-check");
+    std::fs::create_dir_all(&dir).expect("the check's directory");
+    let mul = board_object(&dir, "fmul.s", &["mulsf3"]);
+    let add = board_object(&dir, "fadd.s", &["addsf3", "subsf3"]);
+    let elf = dir.join("float_check.elf");
+    run(Command::new("avr-gcc")
+        .args(["-mmcu=atmega128", "-Os"])
+        .arg(format!("-DCOUNT={PAIRS_PER_CLASS}UL"))
+        .arg(root().join("tools/simavr/float_check.c"))
+        .arg(&mul)
+        .arg(&add)
+        .arg("-o")
+        .arg(&elf)
+        .arg("-lm"));
+    let out = Command::new("simavr")
+        .args(["-m", "atmega128", "-f", "16000000"])
+        .arg(&elf)
+        .output()
+        .expect("simavr runs");
+    let report =
+        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    println!("{report}");
+    assert!(
+        report.contains("done"),
+        "the check did not finish:\n{report}"
+    );
+    let found = classes(&report);
+    assert_eq!(found.len(), 24, "8 classes × mul, add, sub:\n{report}");
+    for (name, tested, mismatches) in &found {
+        assert_eq!(*tested, PAIRS_PER_CLASS, "{name}");
+        assert_eq!(*mismatches, 0, "{name}: see the mismatch lines\n{report}");
+    }
+}

@@ -1,0 +1,204 @@
+/* The ATmega128 board's float routines (boards/atmega128/src/*.s) against avr-libc's, bit for
+ * bit, under simavr. Built for the AVR with avr-gcc, the board's routine renamed (objcopy
+ * --redefine-sym __mulsf3=fast_mulsf3) so that avr-libc's own __mulsf3 is the reference:
+ *   hil-tests/tests/avr_float.rs builds it, runs `simavr -m atmega128` and reads the report.
+ * Prints on USART0 (simavr echoes it): one line per class, "class NAME tested N mismatches M",
+ * the first mismatches as "mismatch A B got G want W" (hex bit patterns), then "done".
+ *
+ * The classes cover what the fast path decides on: random bit patterns (zeros, subnormals,
+ * infinities and NaN included), normal operands over the whole exponent range, products at
+ * the edges of the normal range (where the fast path hands over), close exponents
+ * (cancellation) and far ones (alignment), mantissas with few significant bits (exact results
+ * and exact ties, round half to even), zeros and subnormals, and sparse mantissas, which put
+ * single bits on the guard, rounding and sticky positions. */
+#include <avr/io.h>
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
+#include <stdint.h>
+#include <string.h>
+
+typedef uint32_t (*binary_fn)(uint32_t, uint32_t);
+
+/* Both take and return the bit patterns: the avr-gcc ABI passes a float and a uint32_t in
+ * the same registers. The fast_ names are the board's routines, renamed. */
+extern uint32_t fast_mulsf3(uint32_t, uint32_t);
+extern uint32_t fast_addsf3(uint32_t, uint32_t);
+extern uint32_t fast_subsf3(uint32_t, uint32_t);
+extern uint32_t __mulsf3(uint32_t, uint32_t);
+extern uint32_t __addsf3(uint32_t, uint32_t);
+extern uint32_t __subsf3(uint32_t, uint32_t);
+
+static uint32_t state = 0x2545F491UL;
+
+static uint32_t xorshift32(void) {
+    state ^= state << 13;
+    state ^= state >> 17;
+    state ^= state << 5;
+    return state;
+}
+
+static void put(char c) {
+    while (!(UCSR0A & _BV(UDRE0))) {
+    }
+    UDR0 = c;
+}
+
+static void puts0(const char *s) {
+    while (*s)
+        put(*s++);
+}
+
+static void hex(uint32_t v) {
+    for (int8_t i = 28; i >= 0; i -= 4)
+        put("0123456789abcdef"[(v >> i) & 15]);
+}
+
+static void dec(uint32_t v) {
+    char buf[11];
+    int8_t n = 0;
+    do {
+        buf[n++] = '0' + v % 10;
+        v /= 10;
+    } while (v);
+    while (n)
+        put(buf[--n]);
+}
+
+static uint32_t with_exponent(uint32_t bits, int16_t e) {
+    if (e < 0)
+        e = 0;
+    if (e > 255)
+        e = 255;
+    return (bits & 0x807FFFFFUL) | ((uint32_t)e << 23);
+}
+
+static int16_t exponent(uint32_t bits) { return (bits >> 23) & 0xFF; }
+
+static int16_t spread(int16_t lo, int16_t hi) { return lo + (int16_t)(xorshift32() % (hi - lo + 1)); }
+
+/* 1 to 13 significant mantissa bits (the top ones): exact results and ties. */
+static uint32_t few_bits(uint32_t r) {
+    uint8_t bits = 1 + xorshift32() % 13;
+    return r & (0x80000000UL | 0x7F800000UL | (0x7FFFFFUL & ~(0x7FFFFFUL >> bits)));
+}
+
+/* The sign and exponent of `r`, and a mantissa of at most two set bits (and the hidden one):
+ * shifted against each other, such operands put single bits on the guard, the rounding and
+ * the sticky positions, which random mantissas almost never isolate. */
+static uint32_t sparse(uint32_t r) {
+    uint32_t m = 0;
+    for (uint8_t n = xorshift32() % 3; n; n--)
+        m |= 1UL << (xorshift32() % 23);
+    return (r & 0xFF800000UL) | m;
+}
+
+enum op { MUL, ADD };
+
+/* The second operand of a class, given the first (a random normal number unless the class
+ * says otherwise). */
+static uint32_t second(enum op op, uint8_t cls, uint32_t a) {
+    uint32_t r = xorshift32();
+    int16_t ea = exponent(a);
+    switch (cls) {
+    case 0: /* any bit pattern */
+        return r;
+    case 1: /* normal, any exponent */
+        return with_exponent(r, spread(1, 254));
+    case 2: /* results at the normal range's ends, where the fast path hands over */
+        if (op == MUL)
+            return with_exponent(r, spread(-4, 4) + ((r & 1) ? 127 : 381) - ea);
+        return with_exponent(r, ea - spread(0, 3));
+    case 3: /* close exponents: cancellation (add), products near 1 (mul) */
+        if (op == MUL)
+            return with_exponent(r, 254 - ea + spread(-2, 2));
+        return with_exponent(r, ea - spread(0, 2));
+    case 4: /* far exponents: alignment and the sticky bits (add) */
+        return with_exponent(r, ea - spread(op == ADD ? 8 : 0, op == ADD ? 30 : 10));
+    case 5: /* few mantissa bits: exact results and ties */
+        if (op == MUL)
+            return with_exponent(few_bits(r), spread(100, 155));
+        return with_exponent(few_bits(r), ea - spread(0, 26));
+    case 7: /* sparse mantissas: the rounding bits one at a time */
+        return with_exponent(sparse(r), op == MUL ? spread(100, 155) : ea - spread(0, 27));
+    default: /* zeros and subnormals */
+        return (r & 1) ? (r & 0x80000000UL) : (r & 0x807FFFFFUL);
+    }
+}
+
+static uint32_t first(enum op op, uint8_t cls) {
+    uint32_t r = xorshift32();
+    switch (cls) {
+    case 0:
+        return r;
+    case 2:
+        if (op == ADD)
+            return with_exponent(r, (r & 1) ? spread(1, 30) : spread(245, 254));
+        return with_exponent(r, spread(1, 254));
+    case 7:
+        return with_exponent(sparse(r), op == MUL ? spread(100, 155) : spread(1, 254));
+    case 5:
+        return with_exponent(few_bits(r), op == MUL ? spread(100, 155) : spread(1, 254));
+    default:
+        return with_exponent(r, spread(1, 254));
+    }
+}
+
+static void check(const char *name, enum op op, binary_fn fast, binary_fn reference,
+                  uint8_t cls, uint32_t count) {
+    uint32_t mismatches = 0;
+    for (uint32_t i = 0; i < count; i++) {
+        uint32_t a = first(op, cls);
+        uint32_t b = second(op, cls, a);
+        if (xorshift32() & 1) {
+            uint32_t t = a;
+            a = b;
+            b = t;
+        }
+        uint32_t got = fast(a, b), want = reference(a, b);
+        if (got != want) {
+            if (mismatches < 8) {
+                puts0("mismatch ");
+                hex(a);
+                put(' ');
+                hex(b);
+                puts0(" got ");
+                hex(got);
+                puts0(" want ");
+                hex(want);
+                put('\n');
+            }
+            mismatches++;
+        }
+    }
+    puts0("class ");
+    puts0(name);
+    puts0(" tested ");
+    dec(count);
+    puts0(" mismatches ");
+    dec(mismatches);
+    put('\n');
+}
+
+int main(void) {
+    UBRR0H = 0;
+    UBRR0L = 0;
+    UCSR0B = _BV(TXEN0);
+    static const char *const classes[] = {"bits", "normal", "edges", "close",
+                                          "far", "ties", "zeros", "sparse"};
+    for (uint8_t cls = 0; cls < 8; cls++) {
+        char name[16] = "mul-";
+        strcpy(name + 4, classes[cls]);
+        check(name, MUL, fast_mulsf3, __mulsf3, cls, COUNT);
+        strcpy(name, "add-");
+        strcpy(name + 4, classes[cls]);
+        check(name, ADD, fast_addsf3, __addsf3, cls, COUNT);
+        strcpy(name, "sub-");
+        strcpy(name + 4, classes[cls]);
+        check(name, ADD, fast_subsf3, __subsf3, cls, COUNT);
+    }
+    puts0("done\n");
+    cli();
+    sleep_cpu();
+    for (;;) {
+    }
+}
