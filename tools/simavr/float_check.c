@@ -138,6 +138,10 @@ static uint32_t first(enum op op, uint8_t cls) {
         return with_exponent(sparse(r), op == MUL ? spread(100, 155) : spread(1, 254));
     case 5:
         return with_exponent(few_bits(r), op == MUL ? spread(100, 155) : spread(1, 254));
+    case 6: /* zeros and subnormals on either side, or both */
+        if (r & 2)
+            return (r & 1) ? (r & 0x80000000UL) : (r & 0x807FFFFFUL);
+        return (r & 4) ? with_exponent(r, 255) : with_exponent(r, spread(1, 254));
     default:
         return with_exponent(r, spread(1, 254));
     }

@@ -4,7 +4,7 @@
 ; Why: with the multiply (fmul.s) the adds are the largest float cost of a period
 ; (docs/firmware.md §10, round 7). avr-libc's __addsf3 goes through three calls (__addsf3 →
 ; __addsf3x → __fp_split3, then __fp_round) and a general unpacking; this one does the common
-; case in one routine: both operands normal (or the smaller one zero), the larger one's
+; case in one routine: both operands normal (or the smaller one zero, or both), the larger one's
 ; exponent in 26 ... 252, so that the result is normal, rounded to nearest even (IEEE 754).
 ; Everything else goes to avr-libc's own routine with the operands as given, so the result
 ; is bit for bit avr-libc's for every input (tools/simavr/float_check.c checks it under
@@ -18,6 +18,20 @@
         .type   __addsf3, @function
         .global __subsf3
         .type   __subsf3, @function
+.Ladd_both_small:
+        ; Two zeros: -0 only if both are (round to nearest); a subnormal goes slow.
+        mov     r27, r24
+        andi    r27, 0x7F
+        or      r27, r23
+        or      r27, r22
+        brne    .Ladd_slow
+        mov     r27, r20
+        andi    r27, 0x7F
+        or      r27, r19
+        or      r27, r18
+        brne    .Ladd_slow
+        and     r25, r21
+        ret
 .Ladd_slow:
         ; avr-libc's __addsf3 (libm's addsf3.o) on the operands as given (T: they were
         ; swapped; avr-libc's NaN keeps bytes of the operands, so the order shows there).
@@ -71,7 +85,7 @@ __addsf3:
         brne    .Ladd_normal_b
         ; b is zero or subnormal (so is a if ea = 0).
         tst     r26
-        breq    .Ladd_slow
+        breq    .Ladd_both_small
         mov     r27, r20
         andi    r27, 0x7F
         or      r27, r19

@@ -6,8 +6,9 @@
 ; avr-libc's __mulsf3 reaches the same 9-MUL product through three calls (__mulsf3 →
 ; __mulsf3x → __fp_split3, then __fp_round) and a general unpacking; this one does the common
 ; case in one routine: both operands normal and the result normal, rounded to nearest even
-; (IEEE 754). Everything else (zeros, subnormals, infinities, NaN, overflow, underflow) goes
-; to avr-libc's own routine with the operands untouched, so the result is bit for bit
+; (IEEE 754), and a zero times a finite number (common: rates and commands at rest).
+; Everything else (subnormals, infinities, NaN, overflow, underflow) goes to avr-libc's own
+; routine with the operands untouched, so the result is bit for bit
 ; avr-libc's for every input (tools/simavr/fmul_check.c checks it under simavr).
 ;
 ; Included by boards/atmega128/src/float.rs (global_asm!) and assembled by avr-gcc for the
@@ -21,20 +22,48 @@
         ; the entry, within the checks' branch range.
         call    __mulsf3x
         jmp     __fp_round
+.Lmul_a_small:
+        ; ea = 0: a zero gives a signed zero unless b is inf or NaN; a subnormal goes slow.
+        mov     r26, r24
+        andi    r26, 0x7F
+        or      r26, r23
+        or      r26, r22
+        brne    .Lmul_slow
+        mov     r27, r20
+        lsl     r27
+        mov     r27, r21
+        rol     r27
+        cpi     r27, 0xFF
+        breq    .Lmul_slow
+        rjmp    .Lmul_zero
+.Lmul_b_small:
+        ; eb = 0 with a normal: a zero b gives a signed zero.
+        mov     r27, r20
+        andi    r27, 0x7F
+        or      r27, r19
+        or      r27, r18
+        brne    .Lmul_slow
+.Lmul_zero:
+        eor     r25, r21
+        andi    r25, 0x80
+        clr     r24
+        clr     r23
+        clr     r22
+        ret
 __mulsf3:
         ; Biased exponents: ea in r26, eb in r27 (bit 0 is the top bit of byte 2).
         mov     r26, r24
         lsl     r26
         mov     r26, r25
         rol     r26
-        breq    .Lmul_slow                  ; ea = 0: zero or subnormal
+        breq    .Lmul_a_small           ; ea = 0: zero or subnormal
         cpi     r26, 0xFF
         breq    .Lmul_slow                  ; ea = 255: inf or NaN
         mov     r27, r20
         lsl     r27
         mov     r27, r21
         rol     r27
-        breq    .Lmul_slow
+        breq    .Lmul_b_small
         cpi     r27, 0xFF
         breq    .Lmul_slow
         ; The result's biased exponent before rounding is ea + eb - 127, plus 1 when the
