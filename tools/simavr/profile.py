@@ -78,7 +78,9 @@ def inline_chains(elf, pcs, syms):
             continue
         func, loc = line, out[i + 1] if i + 1 < len(out) else "??:0"
         i += 2
-        if func == "??":
+        # Without line information (the assembly routines, avr-libc) addr2line names the
+        # nearest global symbol before the PC; the symbol table with sizes knows better.
+        if func == "??" or loc.startswith("??"):
             func = nm_name(syms, cur)
         chains[cur].append((short(func), re.sub(r"^.*?/firmware/src/", "firmware/", loc)))
     return chains

@@ -18,6 +18,10 @@
         .type   __addsf3, @function
         .global __subsf3
         .type   __subsf3, @function
+; The cases the entry hands over, before it (within its branches' range), under their own
+; symbol so that a profile tells them apart.
+        .type   __addsf3_special, @function
+__addsf3_special:
 .Ladd_both_small:
         ; Two zeros: -0 only if both are (round to nearest); a subnormal goes slow.
         mov     r27, r24
@@ -208,3 +212,4 @@ __addsf3:
         ret
         .size   __addsf3, . - __addsf3
         .size   __subsf3, . - __subsf3
+        .size   __addsf3_special, __subsf3 - __addsf3_special

@@ -17,6 +17,10 @@
         .section .text.__mulsf3,"ax",@progbits
         .global __mulsf3
         .type   __mulsf3, @function
+; The cases the entry hands over, before it (within its branches' range), under their own
+; symbol so that a profile tells them apart.
+        .type   __mulsf3_special, @function
+__mulsf3_special:
 .Lmul_slow:
         ; avr-libc's __mulsf3 (libm's mulsf3.o), with the operands untouched. Placed before
         ; the entry, within the checks' branch range.
@@ -166,4 +170,5 @@ __mulsf3:
         sbci    r24, 0xFF
         sbci    r25, 0xFF
         ret
-        .size   __mulsf3, . - .Lmul_slow
+        .size   __mulsf3, . - __mulsf3
+        .size   __mulsf3_special, __mulsf3 - __mulsf3_special
