@@ -7,10 +7,10 @@
 ; case in one routine: both operands normal (or the smaller one zero, or both), the larger one's
 ; exponent in 26 ... 252, so that the result is normal, rounded to nearest even (IEEE 754).
 ; Everything else goes to avr-libc's own routine with the operands as given, so the result
-; is bit for bit avr-libc's for every input (tools/simavr/float_check.c checks it under
+; is bit for bit avr-libc's for every input (tools/simavr/routines_check.c checks it under
 ; simavr).
 ;
-; Included by boards/atmega128/src/float.rs (global_asm!) and assembled by avr-gcc for the
+; Included by boards/atmega128/src/routines.rs (global_asm!) and assembled by avr-gcc for the
 ; check: the syntax is the part both assemblers share.
 
         .section .text.__addsf3,"ax",@progbits

@@ -9,9 +9,9 @@
 ; (IEEE 754), and a zero times a finite number (common: rates and commands at rest).
 ; Everything else (subnormals, infinities, NaN, overflow, underflow) goes to avr-libc's own
 ; routine with the operands untouched, so the result is bit for bit
-; avr-libc's for every input (tools/simavr/fmul_check.c checks it under simavr).
+; avr-libc's for every input (tools/simavr/routines_check.c checks it under simavr).
 ;
-; Included by boards/atmega128/src/float.rs (global_asm!) and assembled by avr-gcc for the
+; Included by boards/atmega128/src/routines.rs (global_asm!) and assembled by avr-gcc for the
 ; check: the syntax is the part both assemblers share.
 
         .section .text.__mulsf3,"ax",@progbits

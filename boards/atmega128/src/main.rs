@@ -13,11 +13,11 @@
 #![no_main]
 // The bus's RX Complete interrupt (board.rs).
 #![feature(abi_avr_interrupt)]
-// The float multiply, add and subtract in assembly (float.rs).
+// The float and memory routines in assembly (routines.rs).
 #![feature(asm_experimental_arch)]
 
 mod board;
-mod float;
+mod routines;
 
 use brail_firmware::app;
 #[cfg(not(feature = "synthetic"))]

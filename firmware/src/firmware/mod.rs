@@ -310,7 +310,7 @@ impl Firmware {
         let mut warnings = WarningFlags::default();
 
         // 1. Time.
-        let was_on = self.last.is_some_and(|l| l.torque_on);
+        let was_on = self.last.as_ref().is_some_and(|l| l.torque_on);
         let dt = match &self.last {
             None => period,
             Some(l) => {
@@ -331,7 +331,7 @@ impl Firmware {
         };
 
         // 2. Sensing.
-        let accel_prev = self.last.map_or([0.0; JOINT_COUNT], |l| l.accel);
+        let accel_prev = self.last.as_ref().map_or([0.0; JOINT_COUNT], |l| l.accel);
         let s = self.sensing.update(
             &self.config.calibration,
             &self.config.actuation.stall,
@@ -611,7 +611,7 @@ impl Firmware {
     #[inline(never)]
     fn refine_rates(&mut self, s: &joints::SensingResult, dt: f32) -> [f32; JOINT_COUNT] {
         let mut omega = s.sample.rate;
-        let Some(l) = self.last else {
+        let Some(l) = &self.last else {
             return omega;
         };
         if s.sample.rate_from_position == 0 || !l.torque_on {

@@ -1,7 +1,8 @@
 //! The ATmega128 image's own f32 multiply, add and subtract (boards/atmega128/src/fmul.s,
-//! fadd.s) against avr-libc's, bit for bit, on the emulated chip: `tools/simavr/float_check.c`
-//! is built with avr-gcc beside the board's assembly (renamed `fast_*`, so that avr-libc's
-//! routines are the reference) and run under `simavr -m atmega128`.
+//! fadd.s) against avr-libc's, bit for bit, and its memcpy and memset (mem.s) against byte
+//! loops, on the emulated chip: `tools/simavr/routines_check.c` is built with avr-gcc beside the
+//! board's assembly (renamed `fast_*`, so that avr-libc's routines are the reference) and run
+//! under `simavr -m atmega128`.
 //!
 //! `./scripts/test` installs avr-gcc, avr-libc and simavr and sets `BRAIL_MCU_REQUIRED=1`:
 //! then a missing tool fails the test. A plain `cargo test` without them skips, saying so.
@@ -60,7 +61,12 @@ fn board_object(dir: &Path, source: &str, routines: &[&str]) -> PathBuf {
         .arg(&raw));
     let mut objcopy = Command::new("avr-objcopy");
     for r in routines {
-        objcopy.arg(format!("--redefine-sym=__{r}=fast_{r}"));
+        let symbol = if r.starts_with("mem") {
+            r.to_string()
+        } else {
+            format!("__{r}")
+        };
+        objcopy.arg(format!("--redefine-sym={symbol}=fast_{r}"));
     }
     run(objcopy.arg(&raw).arg(&renamed));
     renamed
@@ -85,7 +91,7 @@ fn classes(report: &str) -> Vec<(String, u32, u32)> {
 }
 
 #[test]
-fn the_boards_float_routines_give_avr_libcs_results_bit_for_bit() {
+fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
     if !tools_present() {
         return;
     }
@@ -93,13 +99,15 @@ fn the_boards_float_routines_give_avr_libcs_results_bit_for_bit() {
     std::fs::create_dir_all(&dir).expect("the check's directory");
     let mul = board_object(&dir, "fmul.s", &["mulsf3"]);
     let add = board_object(&dir, "fadd.s", &["addsf3", "subsf3"]);
-    let elf = dir.join("float_check.elf");
+    let mem = board_object(&dir, "mem.s", &["memcpy", "memset"]);
+    let elf = dir.join("routines_check.elf");
     run(Command::new("avr-gcc")
         .args(["-mmcu=atmega128", "-Os"])
         .arg(format!("-DCOUNT={PAIRS_PER_CLASS}UL"))
-        .arg(root().join("tools/simavr/float_check.c"))
+        .arg(root().join("tools/simavr/routines_check.c"))
         .arg(&mul)
         .arg(&add)
+        .arg(&mem)
         .arg("-o")
         .arg(&elf)
         .arg("-lm"));
@@ -116,9 +124,19 @@ fn the_boards_float_routines_give_avr_libcs_results_bit_for_bit() {
         "the check did not finish:\n{report}"
     );
     let found = classes(&report);
-    assert_eq!(found.len(), 24, "8 classes × mul, add, sub:\n{report}");
+    assert_eq!(
+        found.len(),
+        26,
+        "8 classes × mul, add, sub; memcpy, memset:\n{report}"
+    );
     for (name, tested, mismatches) in &found {
-        assert_eq!(*tested, PAIRS_PER_CLASS, "{name}");
+        // The memory routines: counts 0 ... 260 at three alignments.
+        let expected = if name.starts_with("mem-") {
+            261 * 3
+        } else {
+            PAIRS_PER_CLASS
+        };
+        assert_eq!(*tested, expected, "{name}");
         assert_eq!(*mismatches, 0, "{name}: see the mismatch lines\n{report}");
     }
 }

@@ -1,7 +1,9 @@
-/* The ATmega128 board's float routines (boards/atmega128/src/*.s) against avr-libc's, bit for
- * bit, under simavr. Built for the AVR with avr-gcc, the board's routine renamed (objcopy
- * --redefine-sym __mulsf3=fast_mulsf3) so that avr-libc's own __mulsf3 is the reference:
- *   hil-tests/tests/avr_float.rs builds it, runs `simavr -m atmega128` and reads the report.
+/* The ATmega128 board's assembly routines under simavr: the f32 multiply, add and subtract
+ * (boards/atmega128/src/fmul.s, fadd.s) against avr-libc's, bit for bit, and memcpy and
+ * memset (mem.s) against byte loops. Built for the AVR with avr-gcc, the board's routines
+ * renamed (objcopy --redefine-sym __mulsf3=fast_mulsf3, ...) so that avr-libc's own are the
+ * reference: hil-tests/tests/avr_routines.rs builds it, runs `simavr -m atmega128` and reads
+ * the report.
  * Prints on USART0 (simavr echoes it): one line per class, "class NAME tested N mismatches M",
  * the first mismatches as "mismatch A B got G want W" (hex bit patterns), then "done".
  *
@@ -15,6 +17,7 @@
 #include <avr/interrupt.h>
 #include <avr/sleep.h>
 #include <stdint.h>
+#include <stddef.h>
 #include <string.h>
 
 typedef uint32_t (*binary_fn)(uint32_t, uint32_t);
@@ -24,6 +27,8 @@ typedef uint32_t (*binary_fn)(uint32_t, uint32_t);
 extern uint32_t fast_mulsf3(uint32_t, uint32_t);
 extern uint32_t fast_addsf3(uint32_t, uint32_t);
 extern uint32_t fast_subsf3(uint32_t, uint32_t);
+extern void *fast_memcpy(void *, const void *, size_t);
+extern void *fast_memset(void *, int, size_t);
 extern uint32_t __mulsf3(uint32_t, uint32_t);
 extern uint32_t __addsf3(uint32_t, uint32_t);
 extern uint32_t __subsf3(uint32_t, uint32_t);
@@ -183,6 +188,43 @@ static void check(const char *name, enum op op, binary_fn fast, binary_fn refere
     put('\n');
 }
 
+static uint8_t src[300], dst[300];
+
+/* The board's memcpy and memset against byte loops: every count 0 ... 260 at three alignments
+ * of each buffer, the bytes around the destination untouched and the destination returned. */
+static void check_mem(void) {
+    uint32_t tested = 0, copy_bad = 0, set_bad = 0;
+    for (uint16_t n = 0; n <= 260; n++) {
+        for (uint8_t off = 0; off < 3; off++) {
+            for (uint16_t i = 0; i < sizeof src; i++) {
+                src[i] = xorshift32();
+                dst[i] = 0xA5;
+            }
+            uint8_t from = (off * 7) % 3, fill = xorshift32();
+            int bad = fast_memcpy(dst + off, src + from, n) != dst + off;
+            for (uint16_t i = 0; i < sizeof dst; i++)
+                bad |= dst[i] != (i >= off && i < off + n ? src[i - off + from] : 0xA5);
+            copy_bad += bad;
+            for (uint16_t i = 0; i < sizeof dst; i++)
+                dst[i] = 0xA5;
+            bad = fast_memset(dst + off, fill | 0x100, n) != dst + off;
+            for (uint16_t i = 0; i < sizeof dst; i++)
+                bad |= dst[i] != (i >= off && i < off + n ? fill : 0xA5);
+            set_bad += bad;
+            tested++;
+        }
+    }
+    puts0("class mem-copy tested ");
+    dec(tested);
+    puts0(" mismatches ");
+    dec(copy_bad);
+    puts0("\nclass mem-set tested ");
+    dec(tested);
+    puts0(" mismatches ");
+    dec(set_bad);
+    put('\n');
+}
+
 int main(void) {
     UBRR0H = 0;
     UBRR0L = 0;
@@ -200,6 +242,7 @@ int main(void) {
         strcpy(name + 4, classes[cls]);
         check(name, ADD, fast_subsf3, __subsf3, cls, COUNT);
     }
+    check_mem();
     puts0("done\n");
     cli();
     sleep_cpu();

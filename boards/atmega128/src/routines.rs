@@ -1,0 +1,14 @@
+//! The compiler's runtime routines that a period spends most in, in assembly
+//! (docs/firmware.md §10, round 7). The linker takes these instead of avr-libc's
+//! (.cargo/config.toml no longer forces those in); `tools/simavr/routines_check.c` compares
+//! them with avr-libc's, and with byte loops, under simavr (hil-tests/tests/avr_routines.rs).
+//!
+//! * `__mulsf3`, `__addsf3`, `__subsf3` (`fmul.s`, `fadd.s`): avr-libc's results bit for bit,
+//!   in one routine on the common case; subnormals, infinities, NaN and results out of the
+//!   normal range go to avr-libc's `__mulsf3x`, `__addsf3x` and `__fp_round` with the
+//!   operands as given.
+//! * `memcpy`, `memset` (`mem.s`): unrolled by eight, for the compiler's struct copies.
+
+core::arch::global_asm!(include_str!("fmul.s"));
+core::arch::global_asm!(include_str!("fadd.s"));
+core::arch::global_asm!(include_str!("mem.s"));
