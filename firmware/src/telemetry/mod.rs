@@ -19,11 +19,29 @@ pub const VERSION: u8 = 1;
 /// Bytes per record, CRC included.
 pub const RECORD_LEN: usize = 80;
 
-const ANGLE: f32 = 1e-4;
-const RATE: f32 = 1e-3;
-const MOMENTUM: f32 = 1e-4;
-const TORQUE: f32 = 1e-3;
-const REQUEST: f32 = 1e-2;
+/// A fixed-point field's unit: the code is round(v · `per`), the value code · `size`. The
+/// encoder multiplies by `per` (exact in f32) instead of dividing by `size`: a divide is
+/// ~480 cycles on the ATmega128, and a record has 24 such fields.
+#[derive(Clone, Copy)]
+struct Unit {
+    size: f32,
+    per: f32,
+}
+
+const ANGLE: Unit = Unit {
+    size: 1e-4,
+    per: 1e4,
+};
+const RATE: Unit = Unit {
+    size: 1e-3,
+    per: 1e3,
+};
+const MOMENTUM: Unit = ANGLE;
+const TORQUE: Unit = RATE;
+const REQUEST: Unit = Unit {
+    size: 1e-2,
+    per: 1e2,
+};
 const NAN_CODE: i16 = i16::MIN;
 
 /// One period, decoded.
@@ -82,27 +100,25 @@ pub enum TelemetryError {
 }
 
 /// CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection): `crc16(b"123456789")` is
-/// 0x29B1.
+/// 0x29B1. A byte at a time with the polynomial's shifts folded in (x¹⁶ + x¹² + x⁵ + 1),
+/// without a table, which the ATmega128 would hold in RAM: the same CRC as the bitwise
+/// loop (tested), in a fifth of its cycles.
 pub fn crc16(bytes: &[u8]) -> u16 {
     let mut crc: u16 = 0xFFFF;
     for &b in bytes {
-        crc ^= (b as u16) << 8;
-        for _ in 0..8 {
-            crc = if crc & 0x8000 != 0 {
-                (crc << 1) ^ 0x1021
-            } else {
-                crc << 1
-            };
-        }
+        let mut x = (crc >> 8) as u8 ^ b;
+        x ^= x >> 4;
+        let x = x as u16;
+        crc = (crc << 8) ^ (x << 12) ^ (x << 5) ^ x;
     }
     crc
 }
 
-fn to_fixed(v: f32, unit: f32) -> i16 {
+fn to_fixed(v: f32, unit: Unit) -> i16 {
     if v.is_nan() {
         return NAN_CODE;
     }
-    let x = v / unit;
+    let x = v * unit.per;
     let x = if x >= 0.0 { x + 0.5 } else { x - 0.5 };
     if x >= 32767.0 {
         32767
@@ -113,11 +129,11 @@ fn to_fixed(v: f32, unit: f32) -> i16 {
     }
 }
 
-fn from_fixed(v: i16, unit: f32) -> f32 {
+fn from_fixed(v: i16, unit: Unit) -> f32 {
     if v == NAN_CODE {
         f32::NAN
     } else {
-        v as f32 * unit
+        v as f32 * unit.size
     }
 }
 
@@ -151,10 +167,10 @@ impl Writer<'_> {
     fn u16(&mut self, v: u16) {
         self.bytes(&v.to_le_bytes());
     }
-    fn fixed(&mut self, v: f32, unit: f32) {
+    fn fixed(&mut self, v: f32, unit: Unit) {
         self.bytes(&to_fixed(v, unit).to_le_bytes());
     }
-    fn fixed3(&mut self, v: &[f32; JOINT_COUNT], unit: f32) {
+    fn fixed3(&mut self, v: &[f32; JOINT_COUNT], unit: Unit) {
         for x in v {
             self.fixed(*x, unit);
         }
@@ -182,10 +198,10 @@ impl Reader<'_> {
         let hi = self.u16() as u32;
         lo | (hi << 16)
     }
-    fn fixed(&mut self, unit: f32) -> f32 {
+    fn fixed(&mut self, unit: Unit) -> f32 {
         from_fixed(self.u16() as i16, unit)
     }
-    fn fixed3(&mut self, unit: f32) -> [f32; JOINT_COUNT] {
+    fn fixed3(&mut self, unit: Unit) -> [f32; JOINT_COUNT] {
         let a = self.fixed(unit);
         let b = self.fixed(unit);
         let c = self.fixed(unit);

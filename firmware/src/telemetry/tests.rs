@@ -40,6 +40,44 @@ fn crc_is_ccitt_false() {
     assert_eq!(crc16(b"123456789"), 0x29B1);
 }
 
+/// CRC-16/CCITT-FALSE by its definition, a bit at a time.
+fn crc16_bitwise(bytes: &[u8]) -> u16 {
+    let mut crc: u16 = 0xFFFF;
+    for &b in bytes {
+        crc ^= (b as u16) << 8;
+        for _ in 0..8 {
+            crc = if crc & 0x8000 != 0 {
+                (crc << 1) ^ 0x1021
+            } else {
+                crc << 1
+            };
+        }
+    }
+    crc
+}
+
+#[test]
+fn the_bytewise_crc_is_the_bitwise_one() {
+    let mut state = 0x9E37_79B9u32;
+    let mut buf = [0u8; RECORD_LEN];
+    for len in 0..=RECORD_LEN {
+        for _ in 0..20 {
+            for b in buf.iter_mut() {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                *b = state as u8;
+            }
+            assert_eq!(crc16(&buf[..len]), crc16_bitwise(&buf[..len]), "len {len}");
+        }
+    }
+    // Every single byte value, from every crc state byte that matters.
+    for b in 0..=255u8 {
+        assert_eq!(crc16(&[b]), crc16_bitwise(&[b]));
+        assert_eq!(crc16(&[0x5A, b, 0xFF]), crc16_bitwise(&[0x5A, b, 0xFF]));
+    }
+}
+
 #[test]
 fn a_record_round_trips_within_its_quantisation() {
     let r = sample();
