@@ -311,6 +311,9 @@ struct M3Run {
     summary: serde_json::Value,
     telemetry: Vec<u8>,
     instructions: Vec<u32>,
+    /// The stack's high-water mark over the run, bytes below the initial SP (the board paints
+    /// its 8 KB below the SP at start-up and reports the lowest word no longer painted).
+    stack_peak: u32,
 }
 
 /// The bridge between QEMU and `brail serve --pty --lockstep`: QEMU's UART0 is serve's pty;
@@ -372,6 +375,7 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
         .set_read_timeout(Some(std::time::Duration::from_secs(60)))
         .expect("a timeout");
     let mut instructions = Vec::new();
+    let mut stack_peak = 0u32;
     let mut ended = false;
     let mut kind = [0u8; 1];
     while events.read_exact(&mut kind).is_ok() {
@@ -380,6 +384,11 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
                 let mut n = [0u8; 4];
                 events.read_exact(&mut n).expect("a compute event");
                 instructions.push(u32::from_le_bytes(n));
+            }
+            0x5C => {
+                let mut n = [0u8; 4];
+                events.read_exact(&mut n).expect("a stack event");
+                stack_peak = stack_peak.max(u32::from_le_bytes(n));
             }
             0xDE => {
                 let mut e = [0u8; 5];
@@ -424,6 +433,7 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
         summary: summary(&out.join("jump")),
         telemetry: tele_thread.join().expect("the telemetry tap"),
         instructions,
+        stack_peak,
     }
 }
 
@@ -476,6 +486,18 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
     eprintln!(
         "cortex-m3: {} periods; compute instructions per period min {lo} median {med} max {hi}",
         run.instructions.len()
+    );
+    // The painted window is 8 KB (boards/cortex-m3/src/board.rs, STACK_WINDOW): a peak of
+    // 8 KB means the paint is all gone (or never went on), not a measurement. The STM32F103CB
+    // of the OpenCM9.04 has 20 KB of RAM and the image no statics.
+    eprintln!(
+        "cortex-m3: stack peak {} bytes below the initial SP (measured: painted window 8192 B)",
+        run.stack_peak
+    );
+    assert!(
+        run.stack_peak > 0 && run.stack_peak < 8 * 1024,
+        "the stack's high-water mark is measured inside the painted window: {}",
+        run.stack_peak
     );
     // -icount shift=0: one instruction per ns of virtual time.
     let per_period: Vec<u32> = run.instructions.iter().map(|n| (n + 500) / 1000).collect();

@@ -62,6 +62,25 @@ const SYST_MAX: u32 = 0x00FF_FFFF;
 pub const EVENT_BURST: u8 = 0xDE;
 /// UART2 event: the compute part of a period took `n: u32` instructions (little-endian).
 pub const EVENT_COMPUTE: u8 = 0xC0;
+/// UART2 event: the stack's high-water mark so far, `n: u32` bytes below the initial SP
+/// (little-endian); [`STACK_WINDOW`] means at least that (the paint is all gone).
+pub const EVENT_STACK: u8 = 0x5C;
+
+/// The bytes below the initial SP that [`paint_stack`] fills: the measured range of the
+/// stack (the STM32F103CB has 20 KB of RAM; the ATmega128 build's peak is ≈ 3.4 KB).
+pub const STACK_WINDOW: usize = 8 * 1024;
+/// The paint: a word the firmware is unlikely to leave in a frame.
+const PAINT: u32 = 0xC5AC_CE55;
+
+extern "C" {
+    /// The initial SP (cortex-m-rt's link.x: the top of RAM).
+    static _stack_start: u32;
+}
+
+fn stack_top() -> usize {
+    // Only the symbol's address is taken (no read): safe.
+    core::ptr::addr_of!(_stack_start) as usize
+}
 
 #[inline(always)]
 fn read(addr: usize) -> u32 {
@@ -349,6 +368,41 @@ pub fn telemetry_write(bytes: &[u8]) {
 pub fn report_compute(instructions: u32) {
     uart_write(UART2, EVENT_COMPUTE);
     for b in instructions.to_le_bytes() {
+        uart_write(UART2, b);
+    }
+}
+
+/// Fills the [`STACK_WINDOW`] below the initial SP with the paint, up to 128 bytes below the
+/// caller's SP (the words above are in use). Called once, before the loop: the stack's peak
+/// is then measured, not read from frame sizes (docs/firmware.md §10).
+pub fn paint_stack() {
+    let limit = cortex_m::register::msp::read() as usize - 128;
+    let mut at = stack_top() - STACK_WINDOW;
+    while at < limit {
+        // SAFETY: below the live stack (128 bytes under this frame's SP) and above the
+        // statics (the lm3s6965 has 64 KB of RAM, the image 0 B of statics); no interrupt is
+        // enabled yet.
+        unsafe { (at as *mut u32).write_volatile(PAINT) };
+        at += 4;
+    }
+}
+
+/// The deepest the stack has been since [`paint_stack`]: bytes from the initial SP down to
+/// the lowest word no longer painted ([`STACK_WINDOW`] if even the window's bottom is).
+pub fn stack_peak() -> u32 {
+    let top = stack_top();
+    let mut at = top - STACK_WINDOW;
+    // SAFETY: the window is RAM (as in `paint_stack`); reading it has no effect.
+    while at < top && unsafe { (at as *const u32).read_volatile() } == PAINT {
+        at += 4;
+    }
+    (top - at.min(top)) as u32
+}
+
+/// UART2: the stack's high-water mark ([`stack_peak`]).
+pub fn report_stack(bytes: u32) {
+    uart_write(UART2, EVENT_STACK);
+    for b in bytes.to_le_bytes() {
         uart_write(UART2, b);
     }
 }

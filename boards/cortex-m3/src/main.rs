@@ -3,7 +3,8 @@
 //! Power-up: SysTick calibration (ticks per 1e6 instructions, the virtual clock under
 //! `-icount shift=0`), the bus master's start-up over UART0; a refusal halts. Then every
 //! 10 ms tick: the six READs, `Firmware::period` (its SysTick ticks reported as
-//! instructions on UART2, the stand-in for the timing pin), the SYNC_WRITE of Moving Speed,
+//! instructions on UART2, the stand-in for the timing pin, and after it the stack's
+//! high-water mark), the SYNC_WRITE of Moving Speed,
 //! the telemetry record on UART1 (`brail_firmware::app`, shared by every image). StandUp at the
 //! first period, Jump once Ready (`io::JumpOperator`).
 #![no_std]
@@ -20,6 +21,7 @@ use panic_halt as _;
 #[entry]
 fn main() -> ! {
     board::init();
+    board::paint_stack();
     let per_ms = board::calibrate();
     let clock = board::TickClock::start(per_ms);
     let sent = Cell::new(0u8);
@@ -67,6 +69,7 @@ impl app::Board for Hooks<'_> {
             self.start = now;
         } else {
             board::report_compute(self.clock.instructions(now.wrapping_sub(self.start)));
+            board::report_stack(board::stack_peak());
         }
     }
     fn telemetry(&mut self, bytes: &[u8]) {
