@@ -118,14 +118,33 @@ fn to_fixed(v: f32, unit: Unit) -> i16 {
     if v.is_nan() {
         return NAN_CODE;
     }
-    let x = v * unit.per;
-    let x = if x >= 0.0 { x + 0.5 } else { x - 0.5 };
-    if x >= 32767.0 {
+    round_to_i16(v * unit.per)
+}
+
+/// x rounded half away from zero and saturated to ±32767 (x not NaN), from its bits: the
+/// float compares and Rust's saturating cast cost ~700 cycles a field on the ATmega128, these
+/// shifts a tenth of it. Equal to `(x ± 0.5) as i16` clamped (tested over the f32 range) but
+/// at |x| = 0.5 − 2⁻²⁵, where that sum rounds to ±1.0 in f32 and so gives ±1.
+fn round_to_i16(x: f32) -> i16 {
+    let bits = x.to_bits();
+    let e = (bits >> 23) & 0xFF;
+    let magnitude = if e < 126 {
+        // |x| < 0.5
+        0
+    } else if e >= 142 {
+        // |x| ≥ 2¹⁵, inf included
         32767
-    } else if x <= -32767.0 {
-        -32767
     } else {
-        x as i16
+        // |x| = m · 2^(e − 150), m the 24-bit mantissa: ⌊2|x|⌋ from its top 16 bits
+        // (e ≤ 141 shifts out at least the low 8), then half up.
+        let top = ((bits >> 8) as u16 & 0x7FFF) | 0x8000;
+        let twice = (top >> (141 - e)) as u32;
+        ((twice + 1) >> 1).min(32767)
+    };
+    if bits >> 31 != 0 {
+        -(magnitude as i16)
+    } else {
+        magnitude as i16
     }
 }
 

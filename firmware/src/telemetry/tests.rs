@@ -174,3 +174,63 @@ proptest! {
         prop_assert_eq!(d.to_bytes(), b);
     }
 }
+
+/// The encoder's rounding as it was written first: the f32 compares and the saturating cast;
+/// but at |x| = 0.5 − 2⁻²⁵, where x ± 0.5 rounds to ±1.0 in f32 (a double rounding) and the
+/// cast then gives ±1 for a value under one half.
+fn round_to_i16_by_floats(x: f32) -> i16 {
+    if x.abs() == 0.5 - 2f32.powi(-25) {
+        return 0;
+    }
+    let x = if x >= 0.0 { x + 0.5 } else { x - 0.5 };
+    if x >= 32767.0 {
+        32767
+    } else if x <= -32767.0 {
+        -32767
+    } else {
+        x as i16
+    }
+}
+
+#[test]
+fn the_bitwise_rounding_is_the_float_one() {
+    // Every exponent with random mantissas and signs, and the values around each half and
+    // around the saturation.
+    let mut state = 0x1234_5678u32;
+    for e in 0..=255u32 {
+        for _ in 0..4000 {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            let x = f32::from_bits((state & 0x807F_FFFF) | (e << 23));
+            if !x.is_nan() {
+                assert_eq!(round_to_i16(x), round_to_i16_by_floats(x), "{x:e}");
+            }
+        }
+    }
+    for k in -33_000i32..=33_000 {
+        for x in [k as f32 + 0.5, k as f32, k as f32 * 0.1] {
+            for y in [
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits().wrapping_sub(1)),
+            ] {
+                if !y.is_nan() {
+                    assert_eq!(round_to_i16(y), round_to_i16_by_floats(y), "{y:e}");
+                }
+            }
+        }
+    }
+    for x in [
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        0.49999997,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::MAX,
+    ] {
+        assert_eq!(round_to_i16(x), round_to_i16_by_floats(x), "{x:e}");
+    }
+}
