@@ -7,18 +7,12 @@
 //! `./scripts/test` installs avr-gcc, avr-libc and simavr and sets `BRAIL_MCU_REQUIRED=1`:
 //! then a missing tool fails the test. A plain `cargo test` without them skips, saying so.
 
+use brail_hil_tests::workspace_root as root;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Pairs per class and routine: 8 classes × 3 routines, ≈ 30 s of emulated time.
 const PAIRS_PER_CLASS: u32 = 20_000;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("hil-tests sits in the workspace")
-        .to_path_buf()
-}
 
 fn tools_present() -> bool {
     let on_path = |tool: &str| {

@@ -13,15 +13,9 @@
 
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
+use brail_hil_tests::workspace_root as root;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("hil-tests sits in the workspace")
-        .to_path_buf()
-}
 
 /// The release `brail`, rebuilt if stale (a no-op when it is fresh).
 fn brail() -> PathBuf {
