@@ -39,7 +39,6 @@ __addsf3_special:
 .Ladd_slow:
         ; avr-libc's __addsf3 (libm's addsf3.o) on the operands as given (T: they were
         ; swapped; avr-libc's NaN keeps bytes of the operands, so the order shows there).
-        ; Placed before the entries, within the checks' branch range.
         brtc    .Ladd_reference
         movw    r26, r22
         movw    r22, r18
@@ -81,7 +80,7 @@ __addsf3:
         mov     r26, r25
         rol     r26
         cpi     r26, 0xFF
-        breq    .Ladd_slow                  ; inf or NaN (b then is one too, or smaller)
+        breq    .Ladd_slow              ; inf or NaN (b then is one too, or smaller)
         mov     r27, r20
         lsl     r27
         mov     r27, r21
@@ -94,7 +93,7 @@ __addsf3:
         andi    r27, 0x7F
         or      r27, r19
         or      r27, r18
-        brne    .Ladd_slow                  ; subnormal
+        brne    .Ladd_slow              ; subnormal
         ret                             ; a + (+-0) = a, a normal
 .Ladd_normal_b:
         ; The result's exponent stays in 1 ... 254: a cancellation takes it down by at most
@@ -170,7 +169,7 @@ __addsf3:
         sbc     r22, r18
         sbc     r23, r19
         sbc     r24, r20
-        breq    .Ladd_zero                  ; |a| = |b|: exact zero (Z from cp when r30 = 0)
+        breq    .Ladd_zero              ; |a| = |b|: exact zero (Z from cp when r30 = 0)
 .Ladd_normalise:
         sbrc    r24, 7
         rjmp    .Ladd_round

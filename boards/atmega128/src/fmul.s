@@ -2,14 +2,14 @@
 ; r21:r18, the product in r25:r22; r18-r27, r30, r31, r0 and T are the callee's, r1 is zero
 ; again on return).
 ;
-; Why: the float multiply is a quarter of a period's cycles (docs/firmware.md §10, round 7).
+; Why: the float multiply was a quarter of a period's cycles (docs/firmware.md §10, round 7).
 ; avr-libc's __mulsf3 reaches the same 9-MUL product through three calls (__mulsf3 →
 ; __mulsf3x → __fp_split3, then __fp_round) and a general unpacking; this one does the common
 ; case in one routine: both operands normal and the result normal, rounded to nearest even
 ; (IEEE 754), and a zero times a finite number (common: rates and commands at rest).
 ; Everything else (subnormals, infinities, NaN, overflow, underflow) goes to avr-libc's own
-; routine with the operands untouched, so the result is bit for bit
-; avr-libc's for every input (tools/simavr/routines_check.c checks it under simavr).
+; routine with the operands untouched, so the result is bit for bit avr-libc's for every
+; input (tools/simavr/routines_check.c checks it under simavr).
 ;
 ; Included by boards/atmega128/src/routines.rs (global_asm!) and assembled by avr-gcc for the
 ; check: the syntax is the part both assemblers share.
@@ -22,8 +22,7 @@
         .type   __mulsf3_special, @function
 __mulsf3_special:
 .Lmul_slow:
-        ; avr-libc's __mulsf3 (libm's mulsf3.o), with the operands untouched. Placed before
-        ; the entry, within the checks' branch range.
+        ; avr-libc's __mulsf3 (libm's mulsf3.o), with the operands untouched.
         call    __mulsf3x
         jmp     __fp_round
 .Lmul_a_small:
@@ -62,7 +61,7 @@ __mulsf3:
         rol     r26
         breq    .Lmul_a_small           ; ea = 0: zero or subnormal
         cpi     r26, 0xFF
-        breq    .Lmul_slow                  ; ea = 255: inf or NaN
+        breq    .Lmul_slow              ; ea = 255: inf or NaN
         mov     r27, r20
         lsl     r27
         mov     r27, r21
@@ -80,7 +79,7 @@ __mulsf3:
         subi    r30, 128
         sbci    r31, 0
         tst     r31                     ; (sbci's Z is the pair's: test the high byte)
-        brne    .Lmul_slow                  ; below 0 or above 255
+        brne    .Lmul_slow              ; below 0 or above 255
         cpi     r30, 252
         brsh    .Lmul_slow
         ; Committed: the sign in T, the exponent in r25, the hidden bits set.
@@ -161,7 +160,7 @@ __mulsf3:
         andi    r26, 0x7F
         or      r26, r31
         or      r26, r30
-        brne    .Lmul_up                    ; above half
+        brne    .Lmul_up                ; above half
         sbrs    r22, 0
         ret                             ; a tie, and even already
 .Lmul_up:
