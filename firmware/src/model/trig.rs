@@ -144,7 +144,7 @@ pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
     if x.to_bits() & 0x7fff_ffff > FIXED_LIMIT.to_bits() {
         return (f32::NAN, f32::NAN);
     }
-    let u = (x * Q18_PER_RAD) as i32;
+    let u = trunc_in_i32(x * Q18_PER_RAD);
     let k = (u + (1 << 17)) >> 18;
     // The remainder, Q18 of a quarter turn: [−2¹⁷, 2¹⁷); taken at most 2¹⁷ − 2 (π/4 within
     // 1.2e-5 rad), so that its halves fit 16 bits.
@@ -153,6 +153,28 @@ pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
     let s = if r < 0 { -s } else { s };
     let (s, c) = (from_fixed(s, 18), from_fixed(c as i32, 17));
     in_quadrant((k & 3) as u8, s, c)
+}
+
+/// `v as i32` for |v| < 2³¹ (not NaN), from the bits: Rust's cast also saturates, which on the
+/// ATmega128 costs three float compares (~150 cycles) on top of the conversion; here the
+/// range is known (|x| ≤ [`FIXED_LIMIT`]).
+fn trunc_in_i32(v: f32) -> i32 {
+    let bits = v.to_bits();
+    let e = (bits >> 23) & 0xFF;
+    let m = (bits & 0x007F_FFFF) | 0x0080_0000;
+    // |v| = m · 2^(e − 150)
+    let magnitude = if e < 127 {
+        0
+    } else if e < 150 {
+        m >> (150 - e)
+    } else {
+        m << (e - 150)
+    };
+    if bits >> 31 != 0 {
+        -(magnitude as i32)
+    } else {
+        magnitude as i32
+    }
 }
 
 /// sin and cos of a quarter turn times a/2¹⁸, a ≤ 2¹⁷ − 2: (sin Q18, cos Q17).
@@ -215,6 +237,39 @@ pub fn sqrt_f32(x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_bitwise_truncation_is_the_cast_inside_i32() {
+        // Every exponent below 2³¹ with random mantissas and signs, and the integers' edges.
+        let mut state = 0x0BAD_5EEDu32;
+        for e in 0..158u32 {
+            for _ in 0..4000 {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                let v = f32::from_bits((state & 0x807F_FFFF) | (e << 23));
+                assert_eq!(trunc_in_i32(v), v as i32, "{v:e}");
+            }
+        }
+        for k in -70_000i32..70_000 {
+            for v in [k as f32, k as f32 + 0.5, k as f32 * 1e4, k as f32 * 1e-4] {
+                for w in [
+                    v,
+                    f32::from_bits(v.to_bits() + 1),
+                    f32::from_bits(v.to_bits().wrapping_sub(1)),
+                ] {
+                    if w.abs() < 2147483648.0 {
+                        assert_eq!(trunc_in_i32(w), w as i32, "{w:e}");
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            trunc_in_i32(FIXED_LIMIT * Q18_PER_RAD),
+            (FIXED_LIMIT * Q18_PER_RAD) as i32
+        );
+        assert_eq!(trunc_in_i32(-0.0), 0);
+    }
 
     /// The largest error of an f32 pair against libm's f64 over [−50, 50] in steps of 3.7e-4,
     /// and where.
