@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
-"""Compute cycles of each period by firmware phase, from tools/simavr/mil.c's --cycles file
-(one line per timing-pin pulse) and its --telemetry file (one 80-byte record per period, the
-phase in byte 8; docs/firmware.md §7), which it writes in the same order.
+"""Compute cycles of each period by firmware phase, from a file of cycle counts (one line per
+timing-pin pulse: tools/simavr/mil.c's --cycles file, or scripts/cycles' list from
+tools/simavr/cycles.c) and the telemetry written in the same order (one 80-byte record per
+period, the phase in byte 8; docs/firmware.md §7): mil.c's --telemetry file, cycles.c's
+TELEMETRY file.
 
 Usage: phases.py CYCLES.txt TELEMETRY.bin"""
 import statistics

@@ -48,6 +48,12 @@ fn configure(_config: &mut brail_firmware::FirmwareConfig) {
     #[cfg(feature = "measure-paths")]
     {
         _config.supervisor.overrun_factor = 10.0;
+        // At the chip's pace (≈ 14 ms periods) the takeoff leaves the joint envelope; wide
+        // open, the jump goes on into the flight, the impacts and the landing's paths.
+        _config.supervisor.envelope = brail_firmware::supervisor::Envelope {
+            lower: [-4.0; 3],
+            upper: [4.0; 3],
+        };
     }
 }
 
@@ -63,7 +69,8 @@ pub extern "C" fn main() -> ! {
     let mut time_us = 0u32;
     let mut k = 0u16;
     loop {
-        let overran = clock.wait_tick();
+        // An overrun shows in the cycles themselves (tools/simavr/cycles.c).
+        let _ = clock.wait_tick();
         time_us = time_us.wrapping_add(10_000);
         k = k.wrapping_add(1);
         // The joints on the gait (`synthetic_joints`) as each servo reports them (the
@@ -101,9 +108,6 @@ pub extern "C" fn main() -> ! {
         // (a float routine replaced, a refactoring) are compared on these bytes
         // (tools/simavr/cycles.c, TELEMETRY=FILE).
         board::telemetry_write(&out.telemetry.to_bytes());
-        if overran {
-            board::telemetry_try_write(0xEE);
-        }
     }
 }
 
@@ -111,13 +115,14 @@ pub extern "C" fn main() -> ! {
 #[cfg(feature = "synthetic")]
 const JUMP_PERIOD: u16 = 300;
 
-/// The joints of the synthetic feedback at period `k`: the initial posture, from
-/// [`JUMP_PERIOD`] the takeoff gait, then the flight gait, then the touchdown posture, each
-/// at the gait time (θ_b, θ̇_b). The shape follows the gait exactly, so the observer's heel
-/// lifts and its liftoff test finds the liftoff as in a jump.
+/// The joints of the synthetic feedback at period `k`: the initial posture at rest up to
+/// [`JUMP_PERIOD`] (the Jump is accepted only at rest on it), after it the takeoff gait, then
+/// the flight gait, then the touchdown posture, each at the gait time (θ_b, θ̇_b), which the
+/// firmware counts from the Jump's period. The shape follows the gait exactly, so the
+/// observer's heel lifts and its liftoff test finds the liftoff as in a jump.
 #[cfg(feature = "synthetic")]
 fn synthetic_joints(g: &brail_firmware::gait::Gait<f32>, k: u16) -> ([f32; 3], [f32; 3]) {
-    if k < JUMP_PERIOD {
+    if k <= JUMP_PERIOD {
         return (g.initial_posture, [0.0; 3]);
     }
     let t = (k - JUMP_PERIOD) as f32 * 0.01;
