@@ -107,6 +107,16 @@ pub enum ObserverEvent {
     },
 }
 
+/// How a flight period ended ([`Observer::flight_period`]).
+enum Flight {
+    /// In the air throughout.
+    Through,
+    /// A contact at fraction `at` of the period, its impact applied: the rest of the period
+    /// is still to run. `event` is the contact's (the toe's, or the heel's unless the toe
+    /// follows in the period).
+    Contact { at: f32, event: ObserverEvent },
+}
+
 /// The inputs of one observer step: the previous and the current sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepInput {
@@ -406,7 +416,7 @@ impl Observer {
                 ObserverEvent::None
             }
             ContactMode::Flight => {
-                let event = self.flight_period(model, input, &path);
+                let event = self.flight_step(model, input, &path);
                 self.flight_time += input.h;
                 event
             }
@@ -629,33 +639,40 @@ impl Observer {
     ) -> Stage {
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
-        // evaluated once and shared with the projections at both ends.
+        // evaluated once and shared with the projections at both ends. A given start is used
+        // where it is (the liftoff test's sub-intervals): each stage held once is ≈ 76 bytes
+        // of this frame, on the ATmega128's deepest stack path.
         let s_mid = 0.5 * (s_a + s_b);
-        let mut stages = [start
-            .copied()
-            .unwrap_or_else(|| self.stage(model, path, s_a)); 3];
-        stages[2] = self.stage(model, path, s_b);
+        let made;
+        let first = match start {
+            Some(stage) => stage,
+            None => {
+                made = self.stage(model, path, s_a);
+                &made
+            }
+        };
+        let last = self.stage(model, path, s_b);
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
         // again with the exact midpoint when the heel lifts (its θ1, σ are then kept).
-        if heel_down {
+        let mut mid = if heel_down {
             let (tb, wb) = path.at(s_mid);
-            stages[1] = (ShapeTerms::midpoint(&stages[0].0, &stages[2].0), wb, tb);
-            let (t, wb, _) = &stages[0];
+            let (t, wb0, _) = first;
             theta1 = deflection(model, t.x0);
-            sigma = constraint_sigma(&t.ms, wb);
+            sigma = constraint_sigma(&t.ms, wb0);
+            (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else {
-            stages[1] = self.stage(model, path, s_mid);
-        }
+            self.stage(model, path, s_mid)
+        };
         let h = (s_b - s_a) * path.h;
-        let eq = deflection(model, stages[2].0.x0);
-        let mut end = stance_rk4(model, &stages, h, theta1, sigma);
+        let eq = deflection(model, last.0.x0);
+        let mut end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
         if heel_down && end.0 > eq {
-            stages[1] = self.stage(model, path, s_mid);
-            end = stance_rk4(model, &stages, h, theta1, sigma);
+            mid = self.stage(model, path, s_mid);
+            end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
         }
         let (theta1, sigma) = end;
-        let (t, wb, tb) = &stages[2];
+        let (t, wb, _) = &last;
         if theta1 <= eq {
             self.theta1 = eq;
             self.momentum = constraint_sigma(&t.ms, wb);
@@ -665,7 +682,7 @@ impl Observer {
             self.momentum = sigma;
             self.mode = ContactMode::HeelUp;
         }
-        (*t, *wb, *tb)
+        last
     }
 
     /// A stance period with a liftoff expected: stance over `LIFTOFF_STEPS` sub-intervals;
@@ -723,14 +740,12 @@ impl Observer {
         model.cm_velocity_y(&cfg, &[theta1_dot, omega_b[0], omega_b[1], omega_b[2]])
     }
 
-    /// A flight period, with the touchdown (toe or heel) located inside it.
+    /// A flight period up to the touchdown (toe or heel) located inside it, if any: the impact
+    /// is applied here, and the rest of the period is left to [`Self::after_contact`], so that
+    /// this frame is gone while that interval runs (on the ATmega128 the two nested were the
+    /// deepest stack path: 100 B of margin left, docs/firmware.md §10).
     #[inline(never)] // its paths and impact temporaries stay out of the other modes' frames
-    fn flight_period(
-        &mut self,
-        model: &Model<f32>,
-        input: &StepInput,
-        path: &ShapePath,
-    ) -> ObserverEvent {
+    fn flight_period(&mut self, model: &Model<f32>, input: &StepInput, path: &ShapePath) -> Flight {
         let h = input.h;
         let l = self.momentum;
         let (toe0, heel0) = foot_heights(model, self.theta1, &input.theta0, self.cm[1]);
@@ -766,24 +781,21 @@ impl Observer {
             self.theta1 = theta1_end;
             self.cm = cm_end;
             self.cm_velocity = v_end;
-            return ObserverEvent::None;
+            return Flight::Through;
         };
         // Before the contact: the start sample extrapolated.
-        let pre = ShapePath::extrapolated(h, input.theta0, input.omega0, input.accel);
+        let pre = before_contact(input);
         self.theta1 += flight_quadrature(model, &pre, 0.0, at, l);
         let (cm_c, v_c) = ballistic(model, self.cm, self.cm_velocity, at * h);
         self.cm = cm_c;
         self.cm_velocity = v_c;
         let (tb_c, wb_c) = pre.at(at);
-        let post = ShapePath::after_impact(h, at, tb_c, input.theta1, input.omega1);
         let t = shape_terms(model, &tb_c);
         let theta1_dot = row_rate(&t.mf, l, &wb_c);
-        if toe_first {
+        let event = if toe_first {
             let sigma = toe_impact(model, self.theta1, &tb_c, theta1_dot, &wb_c, v_c);
             let theta1_c = self.theta1;
             self.enter_stance(model, &tb_c, &wb_c, sigma);
-            let heel_down = self.mode == ContactMode::HeelDown;
-            self.stance_interval(model, &post, at, 1.0, heel_down);
             ObserverEvent::ToeTouchdown {
                 at,
                 theta1: theta1_c,
@@ -796,9 +808,51 @@ impl Observer {
             let (_, _, lever1) = heel_terms(model, self.theta1, &tb_c, &wb_c, 0.0);
             self.momentum = l - model.mass * lever1 * v_c[1];
             self.mode = ContactMode::HeelContact;
-            match self.heel_interval(model, &post, at, 1.0) {
-                ObserverEvent::None => ObserverEvent::HeelContact { at },
+            ObserverEvent::HeelContact { at }
+        };
+        Flight::Contact { at, event }
+    }
+
+    /// A flight period: up to the contact, then the rest after it. What passes between the two
+    /// is the contact's instant and event: the paths are made again from `input`, so no frame
+    /// holds them while the other part runs (the two nested were the ATmega128's deepest
+    /// stack path). Out of line: neither part is in `step`'s frame, which is on the liftoff
+    /// test's deep path.
+    #[inline(never)]
+    fn flight_step(
+        &mut self,
+        model: &Model<f32>,
+        input: &StepInput,
+        path: &ShapePath,
+    ) -> ObserverEvent {
+        match self.flight_period(model, input, path) {
+            Flight::Through => ObserverEvent::None,
+            Flight::Contact { at, event } => self.after_contact(model, input, at, event),
+        }
+    }
+
+    /// The rest of a flight period after its contact at `at` ([`Self::flight_period`]):
+    /// stance after a toe strike, heel contact after a heel strike (with a toe strike inside
+    /// it located).
+    #[inline(never)]
+    fn after_contact(
+        &mut self,
+        model: &Model<f32>,
+        input: &StepInput,
+        at: f32,
+        event: ObserverEvent,
+    ) -> ObserverEvent {
+        let (tb_c, _) = before_contact(input).at(at);
+        let post = ShapePath::after_impact(input.h, at, tb_c, input.theta1, input.omega1);
+        match self.mode {
+            ContactMode::HeelContact => match self.heel_interval(model, &post, at, 1.0) {
+                ObserverEvent::None => event,
                 toe => toe,
+            },
+            _ => {
+                let heel_down = self.mode == ContactMode::HeelDown;
+                self.stance_interval(model, &post, at, 1.0, heel_down);
+                event
             }
         }
     }
@@ -1003,16 +1057,22 @@ fn heel_derivative(
 /// One classical RK4 step of (θ1, p) over [s_a, s_b] of a period of length h.
 /// The toe-pinned (θ1, σ) RK4 step over the stages (start, midpoint, end).
 #[inline(never)] // its closure's state stays out of the stance interval's frame
+/// A flight period's shape before its contact: the start sample extrapolated with the
+/// predicted acceleration.
+fn before_contact(input: &StepInput) -> ShapePath {
+    ShapePath::extrapolated(input.h, input.theta0, input.omega0, input.accel)
+}
+
 fn stance_rk4(
     model: &Model<f32>,
-    stages: &[Stage; 3],
+    stages: [&Stage; 3],
     h: f32,
     theta1: f32,
     sigma: f32,
 ) -> (f32, f32) {
     let mg = model.mass * model.params.gravity;
     let f = |stage: usize, th1: f32, sg: f32| -> (f32, f32) {
-        let (t, wb, _) = &stages[stage];
+        let (t, wb, _) = stages[stage];
         let (sin1, cos1) = libm_sin_cos(th1);
         let x_cm = t.x0 * cos1 - t.y0 * sin1;
         (row_rate(&t.ms, sg, wb), -mg * x_cm)

@@ -358,7 +358,7 @@ fn the_heel_down_interval_equals_the_exact_midpoint_one() {
         let stages = [stage(0.0), stage(0.5), stage(1.0)];
         let th0 = deflection(&m, stages[0].0.x0);
         let sg0 = constraint_sigma(&stages[0].0.ms, &stages[0].1);
-        let (th, sg) = stance_rk4(&m, &stages, h, th0, sg0);
+        let (th, sg) = stance_rk4(&m, [&stages[0], &stages[1], &stages[2]], h, th0, sg0);
         let eq = deflection(&m, stages[2].0.x0);
         if th > eq {
             lifted += 1;
