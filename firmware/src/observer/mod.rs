@@ -597,15 +597,19 @@ impl Observer {
             }
         }
         // A held heel's configuration depends on θ_b alone: one from an earlier step is still
-        // right at its θ_b, and the key decides.
-        if let Some((tb, t)) = known {
-            self.sample = Sample::Terms(tb, t);
-        } else if !matches!(self.sample, Sample::Held(_)) {
+        // right at its θ_b, and the key decides. So do the shape terms a flight step left
+        // (`flight_span`).
+        if let Some((tb, t)) = &known {
+            self.sample = Sample::Terms(*tb, *t);
+        } else if !matches!(self.sample, Sample::Held(_)) && self.mode != ContactMode::Flight {
             self.sample = Sample::None;
         }
-        let rate = match (self.mode, known) {
-            (ContactMode::HeelUp, Some((tb, t))) if tb == *theta_b => {
+        let rate = match (self.mode, &known, &self.sample) {
+            (ContactMode::HeelUp, Some((tb, t)), _) if tb == theta_b => {
                 row_rate(&t.ms, self.momentum, omega_b)
+            }
+            (ContactMode::Flight, _, Sample::Terms(tb, t)) if tb == theta_b => {
+                row_rate(&t.mf, self.momentum, omega_b)
             }
             _ => self.rate(model, theta_b, omega_b),
         };
@@ -749,7 +753,7 @@ impl Observer {
         let h = input.h;
         let l = self.momentum;
         let (toe0, heel0) = foot_heights(model, self.theta1, &input.theta0, self.cm[1]);
-        let theta1_end = self.theta1 + flight_quadrature(model, path, 0.0, 1.0, l);
+        let theta1_end = self.theta1 + self.flight_span(model, path, l);
         let (cm_end, v_end) = ballistic(model, self.cm, self.cm_velocity, h);
         let (toe1, heel1) = foot_heights(model, theta1_end, &input.theta1, cm_end[1]);
         let crossing = |a: f32, b: f32| -> Option<f32> {
@@ -811,6 +815,24 @@ impl Observer {
             ObserverEvent::HeelContact { at }
         };
         Flight::Contact { at, event }
+    }
+
+    /// `flight_quadrature` over the whole period, bit for bit, with the start's shape terms
+    /// from the previous step when it ended there, and the end's kept for the next step and
+    /// for θ̇1 at the end sample (`finish`): one evaluation a flight period instead of four
+    /// (≈ 30 k cycles each on the ATmega128). Out of line: its stages stay out of
+    /// `flight_period`'s frame, which is live during the impact's.
+    #[inline(never)]
+    fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
+        let (t0, wb0, _) = self.stage(model, path, 0.0);
+        let (tb_m, wb_m) = path.at(0.5);
+        let (tb_e, wb_e) = path.at(1.0);
+        let t_e = shape_terms(model, &tb_e);
+        let f0 = row_rate(&t0.mf, l, &wb0);
+        let fm = row_rate(&shape_terms(model, &tb_m).mf, l, &wb_m);
+        let f1 = row_rate(&t_e.mf, l, &wb_e);
+        self.sample = Sample::Terms(tb_e, t_e);
+        simpson(path.h, f0, fm, f1)
     }
 
     /// A flight period: up to the contact, then the rest after it. What passes between the two
@@ -962,8 +984,13 @@ fn flight_quadrature(model: &Model<f32>, path: &ShapePath, s_a: f32, s_b: f32, l
         let (tb, wb) = path.at(s);
         row_rate(&shape_terms(model, &tb).mf, l, &wb)
     };
-    let span = (s_b - s_a) * path.h;
-    span / 6.0 * (f(s_a) + 4.0 * f(0.5 * (s_a + s_b)) + f(s_b))
+    let (f0, fm, f1) = (f(s_a), f(0.5 * (s_a + s_b)), f(s_b));
+    simpson((s_b - s_a) * path.h, f0, fm, f1)
+}
+
+/// Simpson's rule over `span` from the integrand at the start, the midpoint and the end.
+fn simpson(span: f32, f0: f32, fm: f32, f1: f32) -> f32 {
+    span / 6.0 * (f0 + 4.0 * fm + f1)
 }
 
 /// The CM after `t` seconds of free fall, eq. (1).
