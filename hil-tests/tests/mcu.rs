@@ -300,6 +300,24 @@ fn spread(mut v: Vec<u32>) -> (u32, u32, u32) {
     (v[0], v[v.len() / 2], v[v.len() - 1])
 }
 
+/// Prints a chip's compute figures by the phase its records report (the records and the
+/// compute reports come one each per period, in order; a last compute without its record is
+/// dropped).
+fn print_by_phase(chip: &str, unit: &str, recs: &[TelemetryRecord], compute: &[u32]) {
+    let mut by: Vec<(Phase, Vec<u32>)> = Vec::new();
+    for (r, &c) in recs.iter().zip(compute) {
+        match by.iter_mut().find(|(p, _)| *p == r.phase) {
+            Some((_, v)) => v.push(c),
+            None => by.push((r.phase, vec![c])),
+        }
+    }
+    for (phase, v) in by {
+        let n = v.len();
+        let (lo, med, hi) = spread(v);
+        eprintln!("{chip}: {phase:?} {n} periods, {unit} min {lo} median {med} max {hi}");
+    }
+}
+
 /// What the Cortex-M3 run gave: summary, telemetry, compute instructions per period.
 struct M3Run {
     summary: serde_json::Value,
@@ -481,6 +499,7 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
         "cortex-m3: {} periods; compute instructions per period min {lo} median {med} max {hi}",
         run.instructions.len()
     );
+    print_by_phase("cortex-m3", "instructions", &recs, &run.instructions);
     // The painted window is 8 KB (boards/cortex-m3/src/board.rs, STACK_WINDOW): a peak of
     // 8 KB means the paint is all gone (or never went on), not a measurement. The STM32F103CB
     // of the OpenCM9.04 has 20 KB of RAM and the image no statics.
