@@ -819,9 +819,9 @@ impl Observer {
 
     /// `flight_quadrature` over the whole period, bit for bit, with the start's shape terms
     /// from the previous step when it ended there, and the end's kept for the next step and
-    /// for θ̇1 at the end sample (`finish`): one evaluation a flight period instead of four
-    /// (≈ 30 k cycles each on the ATmega128). Out of line: its stages stay out of
-    /// `flight_period`'s frame, which is live during the impact's.
+    /// for θ̇1 at the end sample (`finish`): two evaluations a flight period instead of four
+    /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
+    /// of `flight_period`'s frame, which is live during the impact's.
     #[inline(never)]
     fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
         let (t0, wb0, _) = self.stage(model, path, 0.0);
