@@ -79,6 +79,9 @@ ensure_emulators() {
 build_mil_driver() {
   gcc -O2 -Wall -Wextra -o target/mil tools/simavr/mil.c \
     -I/usr/include/simavr -lsimavr -lelf
+  # The cycle counter, for the chip-against-host check of the synthetic image.
+  mkdir -p target/simavr
+  gcc -O2 -o target/simavr/cycles tools/simavr/cycles.c -I/usr/include/simavr -lsimavr -lelf
 }
 
 # The firmware images for both board classes (docs/firmware.md): ATmega128, the Cortex-M3
@@ -86,6 +89,8 @@ build_mil_driver() {
 build_board_images() {
   (cd boards/atmega128 && cargo build --release)
   avr-size boards/atmega128/target/avr-none/release/brail-board-atmega128.elf
+  # The same firmware on synthetic readings, for the chip-against-host check.
+  (cd boards/atmega128 && cargo build --release --features synthetic --target-dir target-synthetic)
   (cd boards/cortex-m3 && cargo +stable build --release)
   (cd boards/stm32f103 && cargo +stable build --release)
   arm-none-eabi-size boards/stm32f103/target/thumbv7m-none-eabi/release/brail-board-stm32f103

@@ -14,6 +14,7 @@
 //! | [`io`] | one period's input/output as raw registers; the [`io::ServoInterface`] trait |
 //! | [`Firmware`] | the loop: [`Firmware::period`] |
 //! | [`app`] | the product loop of the board images: bus start-up, then read → period → write → telemetry |
+//! | [`synthetic`] | the bus-free readings of a whole jump, for the ATmega128's cycle measurement and its chip-against-host check |
 //!
 //! Features: `defmt` derives `defmt::Format` for the public types (for logging on the chip).
 //! No allocation, no `unsafe`, no panics on any register value (property-tested).
@@ -34,6 +35,7 @@ pub mod joints;
 pub mod model;
 pub mod observer;
 pub mod supervisor;
+pub mod synthetic;
 pub mod telemetry;
 
 pub use firmware::{Firmware, FirmwareConfig};

@@ -9,3 +9,18 @@ pub fn workspace_root() -> PathBuf {
         .expect("hil-tests sits in the workspace")
         .to_path_buf()
 }
+
+/// `path` if it exists; otherwise a skip (or, under `BRAIL_MCU_REQUIRED`, which
+/// `./scripts/test` sets, a failure).
+pub fn required(path: PathBuf, what: &str) -> Option<PathBuf> {
+    if path.exists() {
+        return Some(path);
+    }
+    let msg = format!(
+        "{what} not found at {}: run ./scripts/test (it installs the toolchains and builds it)",
+        path.display()
+    );
+    assert!(std::env::var_os("BRAIL_MCU_REQUIRED").is_none(), "{msg}");
+    eprintln!("SKIPPED: {msg}");
+    None
+}

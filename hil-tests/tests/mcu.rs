@@ -13,7 +13,7 @@
 
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
-use brail_hil_tests::workspace_root as root;
+use brail_hil_tests::{required, workspace_root as root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -32,20 +32,6 @@ fn brail() -> PathBuf {
         .expect("cargo runs");
     assert!(ok.success(), "building brail");
     root().join("target/release/brail")
-}
-
-/// `path` if it exists; otherwise a skip (or, under `BRAIL_MCU_REQUIRED`, a failure).
-fn required(path: PathBuf, what: &str) -> Option<PathBuf> {
-    if path.exists() {
-        return Some(path);
-    }
-    let msg = format!(
-        "{what} not found at {}: run ./scripts/test (it installs the toolchains and builds it)",
-        path.display()
-    );
-    assert!(std::env::var_os("BRAIL_MCU_REQUIRED").is_none(), "{msg}");
-    eprintln!("SKIPPED: {msg}");
-    None
 }
 
 fn summary(dir: &Path) -> serde_json::Value {

@@ -5,7 +5,9 @@ tools/simavr/cycles.c) and the telemetry written in the same order (one 80-byte 
 period, the phase in byte 8; docs/firmware.md §7): mil.c's --telemetry file, cycles.c's
 TELEMETRY file.
 
-Usage: phases.py CYCLES.txt TELEMETRY.bin"""
+Usage: phases.py CYCLES.txt TELEMETRY.bin [BYTES_PER_PERIOD]
+(default 80, the record alone; the synthetic image sends 128: the record and its fields' f32
+bits, `brail_firmware::synthetic::exact`)."""
 import statistics
 import sys
 
@@ -16,9 +18,10 @@ RECORD = 80
 def main():
     cycles = [int(line) for line in open(sys.argv[1]) if line.strip().isdigit()]
     tele = open(sys.argv[2], "rb").read()
-    if len(tele) % RECORD:
-        sys.exit(f"telemetry is not whole records: {len(tele)} bytes")
-    phases = [tele[i + 8] for i in range(0, len(tele), RECORD)]
+    stride = int(sys.argv[3]) if len(sys.argv) > 3 else RECORD
+    if len(tele) % stride:
+        sys.exit(f"telemetry is not whole periods of {stride} bytes: {len(tele)} bytes")
+    phases = [tele[i + 8] for i in range(0, len(tele), stride)]
     if len(cycles) == len(phases) + 1:
         # The run ended after a period's compute and before its record went out.
         cycles = cycles[:-1]
