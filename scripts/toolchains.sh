@@ -89,8 +89,10 @@ build_mil_driver() {
 build_board_images() {
   (cd boards/atmega128 && cargo build --release)
   avr-size boards/atmega128/target/avr-none/release/brail-board-atmega128.elf
-  # The same firmware on synthetic readings, for the chip-against-host check.
+  # The same firmware on synthetic readings, for the chip-against-host check; and the product
+  # loop that tolerates overruns, for its stack through the whole jump (hil-tests mcu.rs).
   (cd boards/atmega128 && cargo build --release --features synthetic --target-dir target-synthetic)
+  (cd boards/atmega128 && cargo build --release --features measure-paths --target-dir target-measure)
   (cd boards/cortex-m3 && cargo +stable build --release)
   (cd boards/stm32f103 && cargo +stable build --release)
   arm-none-eabi-size boards/stm32f103/target/thumbv7m-none-eabi/release/brail-board-stm32f103

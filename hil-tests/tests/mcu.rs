@@ -175,6 +175,58 @@ fn judge(
     }
 }
 
+/// The ATmega128 run's stack margin (the driver's "stack peak … margin N" line) is at least
+/// the 256 B that `./scripts/cycles` requires.
+fn assert_stack_margin(stdout: &str) {
+    let margin: i64 = stdout
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix("stack peak ")?
+                .rsplit("margin ")
+                .next()?
+                .trim()
+                .parse()
+                .ok()
+        })
+        .expect("the driver prints the stack peak and its margin");
+    assert!(
+        margin >= 256,
+        "atmega128: stack margin {margin} B over the periods run (below 0 it ran into static \
+         RAM; 256 B are required)\n{stdout}"
+    );
+    eprintln!("atmega128: stack margin {margin} B");
+}
+
+/// The product image's stack through the whole jump's code paths. The in-loop jump above
+/// stops at its OVERRUN in the takeoff; the `measure-paths` build (OVERRUN only past 10
+/// periods, the joint envelope open: not an image to fly) runs the product loop at the chip's
+/// own pace on the same bus and plant, through the takeoff, the liftoff test, the flight and
+/// the touchdown impact, whose paths are the deepest (docs/firmware.md §10, round 7).
+#[test]
+fn atmega128_product_stack_through_the_whole_jump() {
+    let Some(driver) = required(
+        root().join("target/mil"),
+        "the simavr driver (tools/simavr/mil.c)",
+    ) else {
+        return;
+    };
+    let Some(elf) = required(
+        root().join("boards/atmega128/target-measure/avr-none/release/brail-board-atmega128.elf"),
+        "the ATmega128 measure-paths image",
+    ) else {
+        return;
+    };
+    let (_, tele, stdout) = avr_run(&driver, &elf, &root().join("target/mcu/atmega128-paths"));
+    let recs = records(&tele);
+    for phase in [Phase::Takeoff, Phase::Flight, Phase::Touchdown] {
+        assert!(
+            recs.iter().any(|r| r.phase == phase),
+            "the jump at the chip's pace reaches {phase:?}"
+        );
+    }
+    assert_stack_margin(&stdout);
+}
+
 /// One run of the ATmega128 image under simavr: (summary, telemetry, driver's stdout).
 fn avr_run(driver: &Path, elf: &Path, out: &Path) -> (serde_json::Value, Vec<u8>, String) {
     std::fs::create_dir_all(out).expect("output directory");
@@ -233,22 +285,7 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
     // The stack must stay out of .data/.bss (tools/simavr/atmega128.h): below 0 it corrupts
     // them, and below 256 B (the `scripts/cycles` limit) a deeper path or a larger frame would.
     // The driver's `peak path` line names the call sites (avr-addr2line -f -e IMAGE ADDR).
-    let margin: i64 = stdout
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("stack peak ")?
-                .rsplit("margin ")
-                .next()?
-                .trim()
-                .parse()
-                .ok()
-        })
-        .expect("the driver prints the stack peak and its margin");
-    assert!(
-        margin >= 256,
-        "atmega128: stack margin {margin} B over the periods run (below 0 it ran into static \
-         RAM; 256 B are required)\n{stdout}"
-    );
+    assert_stack_margin(&stdout);
     // The chip's receiver holds 2 bytes and a third in the shift register; simavr's FIFO
     // holds 64, so the driver counts the replies that would have overrun the chip.
     let overran: u32 = stdout
