@@ -63,6 +63,24 @@ fn the_atmega128_image_gives_the_host_builds_records_through_a_jump() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The stack over the whole jump, its touchdown and impact paths included: the 256 B the
+    // tools require, and 110 B more, since the product's frames above `Firmware::period` are
+    // ≈ 90 B deeper than this image's and its static RAM 22 B larger (the receive ring and
+    // the bus master: product margin 301 B against this image's 411 B on the same deepest
+    // path, docs/firmware.md §10).
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let margin: i64 = stdout
+        .lines()
+        .find_map(|l| {
+            let rest = l.strip_prefix("stack peak ")?.split("margin ").nth(1)?;
+            rest.split(',').next()?.trim().parse().ok()
+        })
+        .expect("the counter prints the stack peak and its margin");
+    eprintln!("atmega128 synthetic image: stack margin {margin} B over the whole jump");
+    assert!(
+        margin >= 256 + 110,
+        "stack margin {margin} B over the synthetic jump: the product's would be under 256 B"
+    );
     let chip = std::fs::read(&file).expect("the chip's records");
     // The last period's record may not have left the UART when the counter stopped.
     let n = chip.len() / STRIDE;

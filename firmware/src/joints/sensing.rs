@@ -380,7 +380,7 @@ impl Sensing {
         dt: f32,
         accel: &[f32; JOINT_COUNT],
     ) -> SensingResult {
-        let cfg = self.config;
+        let cfg = &self.config;
         let mut warnings = 0u16;
         let mut missing = 0u8;
         // Voltage: keep the last reported value per servo.
@@ -432,7 +432,7 @@ impl Sensing {
         let mut leg_fault = false;
         // Each servo saturates in its own frame; the joint register is trusted only if none
         // of its servos is saturated.
-        let times = PeriodTimes::new(&cfg, dt);
+        let times = PeriodTimes::new(cfg, dt);
         for j in 0..JOINT_COUNT {
             let mut sums = JointSums::default();
             for i in 0..SERVO_COUNT {
@@ -441,7 +441,7 @@ impl Sensing {
                     continue;
                 }
                 if let Some(fb) = &readings.feedback[i] {
-                    sums.add(cal, fb, stall.at(self.volts[i]), &cfg, i);
+                    sums.add(cal, fb, stall.at(self.volts[i]), cfg, i);
                 }
             }
             let (n, saturated) = (sums.n, sums.saturated);
