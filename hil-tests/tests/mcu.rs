@@ -207,10 +207,7 @@ fn assert_stack_margin(stdout: &str) {
 /// than the product's (docs/firmware.md §10).
 #[test]
 fn atmega128_product_stack_through_the_flight() {
-    let Some(driver) = required(
-        root().join("target/mil"),
-        "the simavr driver (tools/simavr/mil.c)",
-    ) else {
+    let Some(driver) = mil_driver() else {
         return;
     };
     let Some(elf) = required(
@@ -228,6 +225,14 @@ fn atmega128_product_stack_through_the_flight() {
         );
     }
     assert_stack_margin(&stdout);
+}
+
+/// The simavr driver of the ATmega128 runs, built by `./scripts/test`.
+fn mil_driver() -> Option<PathBuf> {
+    required(
+        root().join("target/mil"),
+        "the simavr driver (tools/simavr/mil.c)",
+    )
 }
 
 /// One run of the ATmega128 image under simavr: (summary, telemetry, driver's stdout).
@@ -260,10 +265,7 @@ fn avr_run(driver: &Path, elf: &Path, out: &Path) -> (serde_json::Value, Vec<u8>
 
 #[test]
 fn atmega128_image_jumps_under_simavr_in_lockstep() {
-    let Some(driver) = required(
-        root().join("target/mil"),
-        "the simavr driver (tools/simavr/mil.c)",
-    ) else {
+    let Some(driver) = mil_driver() else {
         return;
     };
     let Some(elf) = required(
