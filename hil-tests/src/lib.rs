@@ -24,3 +24,15 @@ pub fn required(path: PathBuf, what: &str) -> Option<PathBuf> {
     eprintln!("SKIPPED: {msg}");
     None
 }
+
+/// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
+/// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
+pub fn stack_margin(stdout: &str) -> Option<i64> {
+    stdout.lines().find_map(|l| {
+        let rest = l.strip_prefix("stack peak ")?.split("margin ").nth(1)?;
+        let end = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '-'))
+            .unwrap_or(rest.len());
+        rest[..end].parse().ok()
+    })
+}

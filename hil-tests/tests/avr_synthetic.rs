@@ -18,7 +18,7 @@ use brail_firmware::telemetry::{decode, RECORD_LEN};
 
 /// A period's bytes from the image: the record, then its fields' f32 bits.
 const STRIDE: usize = RECORD_LEN + synthetic::EXACT_LEN;
-use brail_hil_tests::{required, workspace_root as root};
+use brail_hil_tests::{required, stack_margin, workspace_root as root};
 use std::process::Command;
 
 const PERIODS: u16 = 700;
@@ -69,13 +69,7 @@ fn the_atmega128_image_gives_the_host_builds_records_through_a_jump() {
     // the bus master: product margin 301 B against this image's 411 B on the same deepest
     // path, docs/firmware.md §10).
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let margin: i64 = stdout
-        .lines()
-        .find_map(|l| {
-            let rest = l.strip_prefix("stack peak ")?.split("margin ").nth(1)?;
-            rest.split(',').next()?.trim().parse().ok()
-        })
-        .expect("the counter prints the stack peak and its margin");
+    let margin = stack_margin(&stdout).expect("the counter prints the stack peak and its margin");
     eprintln!("atmega128 synthetic image: stack margin {margin} B over the whole jump");
     assert!(
         margin >= 256 + 110,

@@ -13,7 +13,7 @@
 
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
-use brail_hil_tests::{required, workspace_root as root};
+use brail_hil_tests::{required, stack_margin, workspace_root as root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -178,17 +178,7 @@ fn judge(
 /// The ATmega128 run's stack margin (the driver's "stack peak … margin N" line) is at least
 /// the 256 B that `./scripts/cycles` requires.
 fn assert_stack_margin(stdout: &str) {
-    let margin: i64 = stdout
-        .lines()
-        .find_map(|l| {
-            l.strip_prefix("stack peak ")?
-                .rsplit("margin ")
-                .next()?
-                .trim()
-                .parse()
-                .ok()
-        })
-        .expect("the driver prints the stack peak and its margin");
+    let margin = stack_margin(stdout).expect("the driver prints the stack peak and its margin");
     assert!(
         margin >= 256,
         "atmega128: stack margin {margin} B over the periods run (below 0 it ran into static \
