@@ -36,8 +36,14 @@ const RATE: Unit = Unit {
     size: 1e-3,
     per: 1e3,
 };
-const MOMENTUM: Unit = ANGLE;
-const TORQUE: Unit = RATE;
+const MOMENTUM: Unit = Unit {
+    size: 1e-4,
+    per: 1e4,
+};
+const TORQUE: Unit = Unit {
+    size: 1e-3,
+    per: 1e3,
+};
 const REQUEST: Unit = Unit {
     size: 1e-2,
     per: 1e2,
