@@ -94,6 +94,7 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
     let mul = board_object(&dir, "fmul.s", &["mulsf3"]);
     let add = board_object(&dir, "fadd.s", &["addsf3", "subsf3"]);
     let mem = board_object(&dir, "mem.s", &["memcpy", "memset"]);
+    let imul = board_object(&dir, "imul.s", &["mulsi3"]);
     let elf = dir.join("routines_check.elf");
     run(Command::new("avr-gcc")
         .args(["-mmcu=atmega128", "-Os"])
@@ -102,6 +103,7 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
         .arg(&mul)
         .arg(&add)
         .arg(&mem)
+        .arg(&imul)
         .arg("-o")
         .arg(&elf)
         .arg("-lm"));
@@ -120,8 +122,8 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
     let found = classes(&report);
     assert_eq!(
         found.len(),
-        26,
-        "8 classes × mul, add, sub; memcpy, memset:\n{report}"
+        30,
+        "8 classes × mul, add, sub; memcpy, memset; 4 of the integer multiply:\n{report}"
     );
     for (name, tested, mismatches) in &found {
         // The memory routines: counts 0 ... 260 at three alignments.

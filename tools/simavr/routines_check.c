@@ -29,6 +29,7 @@ extern uint32_t fast_addsf3(uint32_t, uint32_t);
 extern uint32_t fast_subsf3(uint32_t, uint32_t);
 extern void *fast_memcpy(void *, const void *, size_t);
 extern void *fast_memset(void *, int, size_t);
+extern uint32_t fast_mulsi3(uint32_t, uint32_t);
 extern uint32_t __mulsf3(uint32_t, uint32_t);
 extern uint32_t __addsf3(uint32_t, uint32_t);
 extern uint32_t __subsf3(uint32_t, uint32_t);
@@ -225,6 +226,66 @@ static void check_mem(void) {
     put('\n');
 }
 
+/* The low 32 bits of a·b by shifts and adds: the reference for the board's __mulsi3
+ * (imul.s), which must not come from the compiler's own multiply. */
+static uint32_t shift_add_product(uint32_t a, uint32_t b) {
+    uint32_t p = 0;
+    while (b) {
+        if (b & 1)
+            p += a;
+        a <<= 1;
+        b >>= 1;
+    }
+    return p;
+}
+
+/* One operand of the integer multiply's classes: any bits; a 16-bit value (the high half
+ * zero, the case the routine takes a shorter path on); or the edges of the halves. */
+static uint32_t int_operand(uint8_t cls) {
+    static const uint32_t edges[] = {0, 1, 0xFFFF, 0x10000, 0x8000, 0xFFFF0000UL,
+                                     0x7FFFFFFFUL, 0x80000000UL, 0xFFFFFFFFUL, 0x00FF00FFUL};
+    uint32_t r = xorshift32();
+    switch (cls) {
+    case 0:
+        return r;
+    case 1:
+        return r & 0xFFFF;
+    case 2:
+        return r & 1 ? r & 0xFFFF : r;
+    default:
+        return edges[r % (sizeof edges / sizeof edges[0])] ^ (r >> 28 & 1 ? r & 0xFF : 0);
+    }
+}
+
+static void check_imul(void) {
+    static const char *const names[] = {"imul-bits", "imul-16x16", "imul-mixed", "imul-edges"};
+    for (uint8_t cls = 0; cls < 4; cls++) {
+        uint32_t mismatches = 0;
+        for (uint32_t i = 0; i < COUNT; i++) {
+            uint32_t a = int_operand(cls), b = int_operand(cls);
+            uint32_t got = fast_mulsi3(a, b), want = shift_add_product(a, b);
+            if (got != want && mismatches++ < 5) {
+                puts0("mismatch ");
+                hex(a);
+                put(' ');
+                hex(b);
+                puts0(" got ");
+                hex(got);
+                puts0(" want ");
+                hex(want);
+                put('\n');
+            }
+        }
+        puts0("class ");
+        puts0(names[cls]);
+        puts0(" tested ");
+        dec(COUNT);
+        puts0(" mismatches ");
+        dec(mismatches);
+        put('\n');
+    }
+}
+
 int main(void) {
     UBRR0H = 0;
     UBRR0L = 0;
@@ -243,6 +304,7 @@ int main(void) {
         check(name, ADD, fast_subsf3, __subsf3, cls, COUNT);
     }
     check_mem();
+    check_imul();
     puts0("done\n");
     cli();
     sleep_cpu();

@@ -8,7 +8,10 @@
 //!   normal range go to avr-libc's `__mulsf3x`, `__addsf3x` and `__fp_round` with the
 //!   operands as given.
 //! * `memcpy`, `memset` (`mem.s`): unrolled by eight, for the compiler's struct copies.
+//! * `__mulsi3` (`imul.s`): the 32-bit integer multiply with its MULs in line instead of
+//!   libgcc's two nested calls, for the fixed-point sine/cosine's 16 × 16 products.
 
 core::arch::global_asm!(include_str!("fmul.s"));
 core::arch::global_asm!(include_str!("fadd.s"));
 core::arch::global_asm!(include_str!("mem.s"));
+core::arch::global_asm!(include_str!("imul.s"));
