@@ -724,6 +724,7 @@ impl Firmware {
     fn reference(&self, phase: Phase, now_us: u32) -> (Reference<f32>, Gains<f32>, Support) {
         let t = self.supervisor.gait_time(now_us);
         let period = self.config.period;
+        let per_period = 1.0 / period;
         // θ̈_b^d as the mean over the coming period: with the acceleration held for a period,
         // this tracks θ̇_b^d exactly at the samples (docs/firmware.md §Control).
         let with_mean_accel = |g: GaitPhase, tau: f32| {
@@ -733,7 +734,7 @@ impl Firmware {
             Reference {
                 theta,
                 theta_dot,
-                theta_ddot: core::array::from_fn(|j| (next[j] - theta_dot[j]) / period),
+                theta_ddot: core::array::from_fn(|j| (next[j] - theta_dot[j]) * per_period),
             }
         };
         match phase {

@@ -202,7 +202,7 @@ pub struct Sensing {
 /// end, a linear acceleration profile: ω(t+dt) = Δθ/dt + dt (a0/6 + a1/3). With `bound`
 /// (a saturated register's speed and direction) the magnitude is kept at or above it.
 pub fn refine_rate(mean_rate: f32, a0: f32, a1: f32, dt: f32, bound: Option<f32>) -> f32 {
-    let w = mean_rate + dt * (a0 / 6.0 + a1 / 3.0);
+    let w = mean_rate + dt * (a0 * (1.0 / 6.0) + a1 * (1.0 / 3.0));
     match bound {
         Some(b) if b > 0.0 && w < b => b,
         Some(b) if b < 0.0 && w > b => b,

@@ -39,10 +39,10 @@ impl<S: Scalar> Model<S> {
     pub fn center_of_mass(&self, cfg: &Configuration<S>) -> Point<S> {
         let (mut x, mut y) = (S::ZERO, S::ZERO);
         for j in 0..4 {
-            x += self.b[j] * cfg.cos_q[j];
-            y += self.b[j] * cfg.sin_q[j];
+            x += self.b_over_m[j] * cfg.cos_q[j];
+            y += self.b_over_m[j] * cfg.sin_q[j];
         }
-        [x / self.mass, y / self.mass]
+        [x, y]
     }
 
     /// ∂f_CM/∂θ_a, eq. (3), as two rows (x, y) over θ1..θ4.
@@ -50,7 +50,7 @@ impl<S: Scalar> Model<S> {
         let mut jx = [S::ZERO; 4];
         let mut sx = S::ZERO;
         for j in (0..4).rev() {
-            sx -= self.b[j] * cfg.sin_q[j] / self.mass;
+            sx -= self.b_over_m[j] * cfg.sin_q[j];
             jx[j] = sx;
         }
         [jx, self.cm_jacobian_y(cfg)]
@@ -61,7 +61,7 @@ impl<S: Scalar> Model<S> {
         let mut jy = [S::ZERO; 4];
         let mut sy = S::ZERO;
         for j in (0..4).rev() {
-            sy += self.b[j] * cfg.cos_q[j] / self.mass;
+            sy += self.b_over_m[j] * cfg.cos_q[j];
             jy[j] = sy;
         }
         jy

@@ -990,7 +990,7 @@ fn flight_quadrature(model: &Model<f32>, path: &ShapePath, s_a: f32, s_b: f32, l
 
 /// Simpson's rule over `span` from the integrand at the start, the midpoint and the end.
 fn simpson(span: f32, f0: f32, fm: f32, f1: f32) -> f32 {
-    span / 6.0 * (f0 + 4.0 * fm + f1)
+    span * (1.0 / 6.0) * (f0 + 4.0 * fm + f1)
 }
 
 /// The CM after `t` seconds of free fall, eq. (1).
@@ -1126,9 +1126,11 @@ fn rk4_staged<F: Fn(usize, f32, f32) -> (f32, f32)>(f: F, dt: f32, x: f32, p: f3
     let (k2x, k2p) = f(1, x + 0.5 * dt * k1x, p + 0.5 * dt * k1p);
     let (k3x, k3p) = f(1, x + 0.5 * dt * k2x, p + 0.5 * dt * k2p);
     let (k4x, k4p) = f(2, x + dt * k3x, p + dt * k3p);
+    // dt/6 as a product: a divide is ~480 cycles on the ATmega128, a product ~105.
+    let w = dt * (1.0 / 6.0);
     (
-        x + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
-        p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p),
+        x + w * (k1x + 2.0 * k2x + 2.0 * k3x + k4x),
+        p + w * (k1p + 2.0 * k2p + 2.0 * k3p + k4p),
     )
 }
 
