@@ -89,6 +89,10 @@ build_mil_driver() {
 build_board_images() {
   (cd boards/atmega128 && cargo build --release)
   avr-size boards/atmega128/target/avr-none/release/brail-board-atmega128.elf
+  # Intel HEX for avrdude or the ROBOTIS bootloader (docs/firmware.md §10, "Flashing the
+  # ATmega128"); hil-tests avr_image.rs checks it against the ELF.
+  avr-objcopy -O ihex -R .eeprom boards/atmega128/target/avr-none/release/brail-board-atmega128.elf \
+    boards/atmega128/target/avr-none/release/brail-board-atmega128.hex
   # The same firmware on synthetic readings, for the chip-against-host check; and the product
   # loop that tolerates overruns, for its stack through the whole jump (hil-tests mcu.rs).
   (cd boards/atmega128 && cargo build --release --features synthetic --target-dir target-synthetic)
