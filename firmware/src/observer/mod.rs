@@ -471,7 +471,9 @@ impl Observer {
     /// Predicted (toe, heel) heights above the ground, m (0 in stance).
     pub fn foot_heights(&self, model: &Model<f32>, theta_b: &Shape) -> (f32, f32) {
         match self.mode {
-            ContactMode::Flight => foot_heights(model, self.theta1, theta_b, self.cm[1]),
+            ContactMode::Flight => {
+                foot_heights(model, self.theta1, model.two_link_cm(*theta_b), self.cm[1])
+            }
             ContactMode::HeelContact => {
                 let d1 = model.params.links[0].length;
                 let (s1, _) = libm_sin_cos(self.theta1);
@@ -487,7 +489,7 @@ impl Observer {
         if self.mode != ContactMode::Flight || self.flight_time < self.config.liftoff_window {
             return false;
         }
-        let (toe, heel) = foot_heights(model, self.theta1, theta_b, self.cm[1]);
+        let (toe, heel) = foot_heights(model, self.theta1, model.two_link_cm(*theta_b), self.cm[1]);
         let lowest = if toe < heel { toe } else { heel };
         let fall = -self.cm_velocity[1];
         fall > 0.0 && lowest <= fall * horizon + 0.5 * model.params.gravity * horizon * horizon
@@ -752,10 +754,14 @@ impl Observer {
     fn flight_period(&mut self, model: &Model<f32>, input: &StepInput, path: &ShapePath) -> Flight {
         let h = input.h;
         let l = self.momentum;
-        let (toe0, heel0) = foot_heights(model, self.theta1, &input.theta0, self.cm[1]);
+        // The two-link CM at either end, from the shape terms the quadrature has there when
+        // they are of that shape (≈ 6 k cycles each on the ATmega128).
+        let cm2_0 = self.two_link_cm(model, &input.theta0);
+        let (toe0, heel0) = foot_heights(model, self.theta1, cm2_0, self.cm[1]);
         let theta1_end = self.theta1 + self.flight_span(model, path, l);
         let (cm_end, v_end) = ballistic(model, self.cm, self.cm_velocity, h);
-        let (toe1, heel1) = foot_heights(model, theta1_end, &input.theta1, cm_end[1]);
+        let cm2_1 = self.two_link_cm(model, &input.theta1);
+        let (toe1, heel1) = foot_heights(model, theta1_end, cm2_1, cm_end[1]);
         let crossing = |a: f32, b: f32| -> Option<f32> {
             if a > 0.0 && b <= 0.0 {
                 Some(a / (a - b))
@@ -833,6 +839,15 @@ impl Observer {
         let f1 = row_rate(&t_e.mf, l, &wb_e);
         self.sample = Sample::Terms(tb_e, t_e);
         simpson(path.h, f0, fm, f1)
+    }
+
+    /// The two-link CM (29) at θ_b: the sample's shape terms when they are of θ_b (made by the
+    /// same `Configuration::of_shape` and `center_of_mass`, so the same values), else made.
+    fn two_link_cm(&self, model: &Model<f32>, theta_b: &Shape) -> [f32; 2] {
+        match &self.sample {
+            Sample::Terms(tb, t) if tb == theta_b => [t.x0, t.y0],
+            _ => model.two_link_cm(*theta_b),
+        }
     }
 
     /// A flight period: up to the contact, then the rest after it. What passes between the two
@@ -1003,9 +1018,8 @@ fn ballistic(model: &Model<f32>, r: [f32; 2], v: [f32; 2], t: f32) -> ([f32; 2],
 }
 
 /// (toe, ankle) heights for a CM at height `cm_y`: y_toe = y_CM − f_CM,y(θ), with f_CM the
-/// two-link CM (29) rotated by θ1; y_ankle = y_toe + d1 sin θ1.
-fn foot_heights(model: &Model<f32>, theta1: f32, theta_b: &Shape, cm_y: f32) -> (f32, f32) {
-    let [x0, y0] = model.two_link_cm(*theta_b);
+/// two-link CM (29) `[x0, y0]` of the shape rotated by θ1; y_ankle = y_toe + d1 sin θ1.
+fn foot_heights(model: &Model<f32>, theta1: f32, [x0, y0]: [f32; 2], cm_y: f32) -> (f32, f32) {
     let (s1, c1) = libm_sin_cos(theta1);
     let toe = cm_y - (x0 * s1 + y0 * c1);
     let d1 = model.params.links[0].length;
