@@ -160,6 +160,13 @@ impl<S: Scalar> Model<S> {
     /// added into the column sums from j = 3 down, the same additions as `congruence_t`,
     /// without a copy of D or of its rows on the stack (the observer's deepest path).
     fn first_row(a: &Mat4<S>, cos: &[S; 6]) -> Vec4<S> {
+        // D's six off-diagonal products, once for both triangles (the same values).
+        let mut d_pair = [S::ZERO; 6];
+        for lo in 0..3 {
+            for hi in (lo + 1)..4 {
+                d_pair[pair(lo, hi)] = a[lo][hi] * cos[pair(lo, hi)];
+            }
+        }
         let mut row = [S::ZERO; 4];
         for j in (0..4).rev() {
             let mut s = S::ZERO;
@@ -167,8 +174,7 @@ impl<S: Scalar> Model<S> {
                 let d = if j == k {
                     a[j][j]
                 } else {
-                    let (lo, hi) = if j < k { (j, k) } else { (k, j) };
-                    a[lo][hi] * cos[pair(lo, hi)]
+                    d_pair[pair(j.min(k), j.max(k))]
                 };
                 s = if k == 3 { d } else { d + s };
                 row[k] = if j == 3 { s } else { s + row[k] };
