@@ -120,6 +120,11 @@ impl<S: Scalar> PhaseDynamics<S> {
         }
     }
 
+    /// Recomputes the bias at `cfg` and `theta_dot`, M kept (`from_mass` in place).
+    pub fn set_bias(&mut self, model: &Model<S>, cfg: &Configuration<S>, theta_dot: &Vec4<S>) {
+        self.bias = Self::bias_of(model, self.support, cfg, theta_dot);
+    }
+
     /// The bias of the phase: V + G in stance, V_f in flight.
     fn bias_of(
         model: &Model<S>,

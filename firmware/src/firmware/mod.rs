@@ -797,13 +797,19 @@ impl Firmware {
         theta_dot: &[f32; 4],
     ) -> (Configuration<f32>, PhaseDynamics<f32>) {
         let shape = self.observer.shape_configuration(theta_b);
-        let held = match support {
-            Support::Stance => self.observer.held_mass(theta_b),
-            Support::Flight => None,
-        };
-        let mass = held.unwrap_or_else(|| PhaseDynamics::mass_of(&self.model, support, &shape));
         let cfg = shape.with_foot(self.observer.theta1);
-        let dynamics = PhaseDynamics::from_mass(&self.model, support, mass, &cfg, theta_dot);
+        // Filled in place (each matrix passed by value is a 64-byte copy on the ATmega128).
+        let mut dynamics = PhaseDynamics {
+            support,
+            mass: [[0.0; 4]; 4],
+            bias: [0.0; 4],
+        };
+        let held =
+            support == Support::Stance && self.observer.held_mass(theta_b, &mut dynamics.mass);
+        if !held {
+            dynamics.mass = PhaseDynamics::mass_of(&self.model, support, &shape);
+        }
+        dynamics.set_bias(&self.model, &cfg, theta_dot);
         (cfg, dynamics)
     }
 

@@ -226,8 +226,7 @@ impl HeldShape {
         }
     }
 
-    fn mass(&self) -> Mat4<f32> {
-        let mut m = [[0.0; 4]; 4];
+    fn write_mass(&self, m: &mut Mat4<f32>) {
         let mut n = 0;
         for r in 0..4 {
             for c in r..4 {
@@ -236,7 +235,6 @@ impl HeldShape {
                 n += 1;
             }
         }
-        m
     }
 }
 
@@ -555,12 +553,16 @@ impl Observer {
         }
     }
 
-    /// M_s at θ_b (`stance_mass_matrix` of the shape's configuration), when the step made
-    /// it there (a held heel).
-    pub fn held_mass(&self, theta_b: &Shape) -> Option<Mat4<f32>> {
+    /// M_s at θ_b (`stance_mass_matrix` of the shape's configuration) written into `mass`,
+    /// when the step made it there (a held heel); false (and `mass` untouched) otherwise.
+    /// Written in place: a returned matrix is a 64-byte copy or two on the ATmega128.
+    pub fn held_mass(&self, theta_b: &Shape, mass: &mut Mat4<f32>) -> bool {
         match &self.sample {
-            Sample::Held(h) if h.theta_b == *theta_b => Some(h.mass()),
-            _ => None,
+            Sample::Held(h) if h.theta_b == *theta_b => {
+                h.write_mass(mass);
+                true
+            }
+            _ => false,
         }
     }
 
