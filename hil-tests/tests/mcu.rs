@@ -109,33 +109,52 @@ fn field(s: &serde_json::Value, k: &str) -> f64 {
         .unwrap_or_else(|| panic!("summary has no number {k}"))
 }
 
-/// The chip's jump against the host build's, or the overrun it reported.
+/// A period the host build cannot stand in for: longer than the nominal 10 ms by more than
+/// the bus's jitter. The host loop keeps 10 ms whatever the compute time; a chip that does
+/// not runs another (slower) controller.
+const LATE_PERIOD_US: u32 = 10_500;
+
+/// The chip's jump against the host build's; or, where the chip did not keep its 10 ms
+/// period, the safe reaction it must then show (a fault latched, the torque off for good).
 fn judge(
     chip: &str,
     mcu: &serde_json::Value,
     host: &[serde_json::Value],
     recs: &[TelemetryRecord],
 ) {
+    let gap = |k: usize| recs[k].time_us.wrapping_sub(recs[k - 1].time_us);
     let overrun = recs
         .iter()
         .position(|r| r.faults.contains(FaultFlags::OVERRUN));
     if let Some(k) = overrun {
         // Genuine: the record's period is longer than overrun_factor × 10 ms (1.5, the
-        // supervisor's default), and the torque is off from there on.
-        let gap = recs[k].time_us.wrapping_sub(recs[k - 1].time_us);
-        assert!(gap > 15_000, "{chip}: OVERRUN at a {gap} µs period");
+        // supervisor's default).
+        assert!(gap(k) > 15_000, "{chip}: OVERRUN at a {} µs period", gap(k));
+    }
+    let fault = recs.iter().position(|r| r.phase == Phase::Fault);
+    // Up to and including the period the fault latched in (an OVERRUN's own is the late one).
+    let last = fault.map_or(recs.len(), |k| k + 1);
+    let longest = (1..last).map(gap).max().unwrap_or(0);
+    if let Some(k) = fault.filter(|_| longest > LATE_PERIOD_US) {
         assert!(
             recs[k..]
                 .iter()
                 .all(|r| !r.torque_enabled && r.phase == Phase::Fault),
-            "{chip}: torque off after the overrun"
+            "{chip}: torque off after the fault"
         );
         eprintln!(
-            "{chip}: NOT LANDED — the firmware overran its 10 ms period ({gap} µs at period {k}) \
-             and latched OVERRUN, torque off; the landing is not compared with the host build"
+            "{chip}: NOT LANDED — the firmware did not keep its 10 ms period (up to {longest} µs \
+             up to period {k}) and latched faults {:#06x} at period {k} ({} µs), torque off; \
+             the landing is not compared with the host build, whose loop keeps 10 ms",
+            recs[k].faults.0,
+            gap(k)
         );
         return;
     }
+    assert!(
+        overrun.is_none(),
+        "{chip}: OVERRUN without a late period before it"
+    );
     for k in ["max_height_m", "flight_time_s", "displacement_m"] {
         let m = field(mcu, k);
         let values: Vec<f64> = host.iter().map(|h| field(h, k)).collect();
