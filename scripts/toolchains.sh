@@ -84,8 +84,8 @@ build_mil_driver() {
   gcc -O2 -o target/simavr/cycles tools/simavr/cycles.c -I/usr/include/simavr -lsimavr -lelf
 }
 
-# The firmware images for both board classes (docs/firmware.md): ATmega128, the Cortex-M3
-# QEMU variant, and the STM32F103 (text = flash, data + bss = static RAM; the stack is the rest).
+# The firmware images for both board classes (docs/firmware.md): ATmega128, and the STM32F103
+# with its QEMU variant (text = flash, data + bss = static RAM; the stack is the rest).
 build_board_images() {
   (cd boards/atmega128 && cargo build --release)
   avr-size boards/atmega128/target/avr-none/release/brail-board-atmega128.elf
@@ -97,7 +97,9 @@ build_board_images() {
   # loop that tolerates overruns, for its stack through the whole jump (hil-tests mcu.rs).
   (cd boards/atmega128 && cargo build --release --features synthetic --target-dir target-synthetic)
   (cd boards/atmega128 && cargo build --release --features measure-paths --target-dir target-measure)
-  (cd boards/cortex-m3 && cargo +stable build --release)
   (cd boards/stm32f103 && cargo +stable build --release)
+  # Its USART code and the loop on QEMU's stm32vldiscovery, for the MCU-in-the-loop
+  # (boards/stm32f103/src/qemu.rs, hil-tests mcu.rs).
+  (cd boards/stm32f103 && cargo +stable build --release --features qemu --target-dir target-qemu)
   arm-none-eabi-size boards/stm32f103/target/thumbv7m-none-eabi/release/brail-board-stm32f103
 }

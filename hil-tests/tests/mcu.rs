@@ -3,9 +3,13 @@
 //!
 //! Each chip runs the whole jump. If the firmware keeps its 10 ms period, the landing must be
 //! stable and the summary figures within 10 % of the host build's byte-level jump
-//! (`brail jump --controller firmware-bus`). If it does not, the firmware must say so: the
-//! OVERRUN fault latched in the period whose spacing exceeded the limit, torque off from then
-//! on — and the test prints that the landing was not compared.
+//! (`brail jump --controller firmware-bus`). If it does not, the firmware must react safely:
+//! a fault latched (an OVERRUN only for a period past the limit), torque off from then on —
+//! and the test prints that the landing was not compared.
+//!
+//! The chips: the ATmega128 image under simavr, and the STM32F103 board's image built with
+//! `qemu` on QEMU's stm32vldiscovery (the same USART code, its clock and pins replaced by
+//! what QEMU runs in lockstep: boards/stm32f103/src/qemu.rs).
 //!
 //! The images and the simavr driver are built by `./scripts/test`, which sets
 //! `BRAIL_MCU_REQUIRED=1`: then a missing piece fails the test. A plain `cargo test` without
@@ -355,8 +359,8 @@ fn print_by_phase(chip: &str, unit: &str, recs: &[TelemetryRecord], compute: &[u
     }
 }
 
-/// What the Cortex-M3 run gave: summary, telemetry, compute instructions per period.
-struct M3Run {
+/// What the QEMU run gave: summary, telemetry, compute instructions per period.
+struct QemuRun {
     summary: serde_json::Value,
     telemetry: Vec<u8>,
     instructions: Vec<u32>,
@@ -365,10 +369,11 @@ struct M3Run {
     stack_peak: u32,
 }
 
-/// The bridge between QEMU and `brail serve --pty --lockstep`: QEMU's UART0 is serve's pty;
-/// each burst event on UART2 (bytes sent, emulated µs at the direction-pin drop) becomes a
-/// `burst` line, and serve's answer releases the firmware (boards/cortex-m3/src/board.rs).
-fn m3_run(elf: &Path, out: &Path) -> M3Run {
+/// The bridge between QEMU and `brail serve --pty --lockstep`: QEMU's USART1 is serve's pty,
+/// USART2 the telemetry; each burst event on USART3 (bytes sent, emulated µs at the
+/// direction line's drop) becomes a `burst` line, and serve's answer releases the firmware
+/// (boards/stm32f103/src/qemu.rs).
+fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
     use std::io::{BufRead, BufReader, Read, Write};
     use std::os::unix::net::UnixListener;
     use std::process::Stdio;
@@ -396,7 +401,7 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
             "-cpu",
             "cortex-m3",
             "-machine",
-            "lm3s6965evb",
+            "stm32vldiscovery",
             "-display",
             "none",
         ])
@@ -413,8 +418,8 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
         .stdin(Stdio::null())
         .spawn()
         .expect("qemu-system-arm starts");
-    let (mut tele, _) = tele_l.accept().expect("QEMU connects UART1");
-    let (mut events, _) = event_l.accept().expect("QEMU connects UART2");
+    let (mut tele, _) = tele_l.accept().expect("QEMU connects USART2");
+    let (mut events, _) = event_l.accept().expect("QEMU connects USART3");
     let tele_thread = std::thread::spawn(move || {
         let mut v = Vec::new();
         let _ = tele.read_to_end(&mut v);
@@ -424,6 +429,8 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
         .set_read_timeout(Some(std::time::Duration::from_secs(60)))
         .expect("a timeout");
     let mut instructions = Vec::new();
+    // Every burst line given to serve, kept in `out`/bursts.txt: two runs' lockstep compared.
+    let mut bursts: Vec<String> = Vec::new();
     let mut stack_peak = 0u32;
     let mut ended = false;
     let mut kind = [0u8; 1];
@@ -451,6 +458,7 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
                     line += &format!(" {}", de_ns.saturating_sub((n - k) * 10_000));
                 }
                 writeln!(to_serve, "{line}").expect("serve takes the burst");
+                bursts.push(line.clone());
                 to_serve.flush().expect("flush");
                 let mut answer = String::new();
                 from_serve.read_line(&mut answer).expect("serve answers");
@@ -470,15 +478,16 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
                 go.push(times.len() as u8);
                 events.write_all(&go).expect("the go-ahead");
             }
-            other => panic!("unknown event {other:#04x} on UART2"),
+            other => panic!("unknown event {other:#04x} on USART3"),
         }
     }
+    std::fs::write(out.join("bursts.txt"), bursts.join("\n")).expect("the burst log");
     let _ = qemu.kill();
     let _ = qemu.wait();
     drop(to_serve);
     assert!(serve.wait().expect("serve exits").success(), "serve failed");
     assert!(ended, "the jump ended (serve said `end`)");
-    M3Run {
+    QemuRun {
         summary: summary(&out.join("jump")),
         telemetry: tele_thread.join().expect("the telemetry tap"),
         instructions,
@@ -486,44 +495,47 @@ fn m3_run(elf: &Path, out: &Path) -> M3Run {
     }
 }
 
+/// The STM32F103 board's image built with `qemu` (boards/stm32f103/src/qemu.rs): its USART
+/// code, the loop and the firmware on QEMU's stm32vldiscovery, in lockstep with the robot.
 #[test]
-fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
+fn stm32f103_image_jumps_under_qemu_in_lockstep() {
     let Some(_) = required(PathBuf::from("/usr/bin/qemu-system-arm"), "qemu-system-arm") else {
         return;
     };
     let Some(elf) = required(
-        root().join("boards/cortex-m3/target/thumbv7m-none-eabi/release/brail-board-cortex-m3"),
-        "the Cortex-M3 image",
+        root()
+            .join("boards/stm32f103/target-qemu/thumbv7m-none-eabi/release/brail-board-stm32f103"),
+        "the STM32F103 image built with `--features qemu`",
     ) else {
         return;
     };
-    let out = root().join("target/mcu/cortex-m3");
-    let run = m3_run(&elf, &out.join("a"));
-    // The clock is held while the host works (board.rs), so the runs agree byte for byte
-    // through the jump; QEMU delivers serial bytes asynchronously to its -icount clock, and
-    // late in the standing phase a byte has been seen a few instructions apart (first
-    // difference measured at record 472 of 529), so the last seconds are not compared.
-    let again = m3_run(&elf, &out.join("b"));
+    let out = root().join("target/mcu/stm32f103");
+    let run = qemu_run(&elf, &out.join("a"));
+    // The clock is held while the host works, the same way whatever the host's timing
+    // (qemu.rs), so the runs agree byte for byte over the whole run. (Before the hold was
+    // made unconditional, two runs drifted apart by microseconds, sooner on a loaded machine.)
+    let again = qemu_run(&elf, &out.join("b"));
+    // Both kept (a beside the host build's telemetry.bin, to compare them record by record).
+    std::fs::write(out.join("a/telemetry.bin"), &run.telemetry).expect("the chip's telemetry");
+    std::fs::write(out.join("b/telemetry.bin"), &again.telemetry).expect("the chip's telemetry");
     let first_diff = run
         .telemetry
         .iter()
         .zip(&again.telemetry)
         .position(|(x, y)| x != y);
-    eprintln!("cortex-m3: two runs' telemetry first differs at byte {first_diff:?}");
-    let jump_bytes = 200 * RECORD_LEN; // 2 s: takeoff to standing
+    eprintln!("stm32f103: two runs' telemetry first differs at byte {first_diff:?}");
     assert!(
-        first_diff.is_none_or(|i| i >= jump_bytes)
-            && run.instructions[..200] == again.instructions[..200],
-        "two runs give the same telemetry and instruction counts through the jump"
+        first_diff.is_none()
+            && run.telemetry.len() == again.telemetry.len()
+            && run.instructions == again.instructions,
+        "two runs give the same telemetry and instruction counts"
     );
     for k in ["max_height_m", "flight_time_s", "displacement_m", "outcome"] {
         assert_eq!(
             run.summary[k], again.summary[k],
-            "cortex-m3: {k} in both runs"
+            "stm32f103: {k} in both runs"
         );
     }
-    // Kept beside the host build's telemetry.bin, to compare them record by record.
-    std::fs::write(out.join("a/telemetry.bin"), &run.telemetry).expect("the chip's telemetry");
     let recs = records(&run.telemetry);
     assert!(
         recs.len() > 10,
@@ -533,24 +545,24 @@ fn cortex_m3_image_jumps_under_qemu_in_lockstep() {
     assert!(!run.instructions.is_empty(), "compute reported");
     let (lo, med, hi) = spread(run.instructions.clone());
     eprintln!(
-        "cortex-m3: {} periods; compute instructions per period min {lo} median {med} max {hi}",
+        "stm32f103: {} periods; compute instructions per period min {lo} median {med} max {hi}",
         run.instructions.len()
     );
-    print_by_phase("cortex-m3", "instructions", &recs, &run.instructions);
-    // The painted window is 8 KB (boards/cortex-m3/src/board.rs, STACK_WINDOW): a peak of
-    // 8 KB means the paint is all gone (or never went on), not a measurement. The STM32F103CB
-    // of the OpenCM9.04 has 20 KB of RAM and the image no statics.
+    print_by_phase("stm32f103", "instructions", &recs, &run.instructions);
+    // The painted window is 7 KB of the machine's 8 (boards/stm32f103/src/qemu.rs,
+    // STACK_WINDOW): a peak of 7 KB means the paint is all gone (or never went on), not a
+    // measurement. The STM32F103CB of the OpenCM9.04 has 20 KB of RAM and the image no statics.
     eprintln!(
-        "cortex-m3: stack peak {} bytes below the initial SP (measured: painted window 8192 B)",
+        "stm32f103: stack peak {} bytes below the initial SP (measured: painted window 7168 B)",
         run.stack_peak
     );
     assert!(
-        run.stack_peak > 0 && run.stack_peak < 8 * 1024,
+        run.stack_peak > 0 && run.stack_peak < 7 * 1024,
         "the stack's high-water mark is measured inside the painted window: {}",
         run.stack_peak
     );
     // -icount shift=0: one instruction per ns of virtual time.
     let per_period: Vec<u32> = run.instructions.iter().map(|n| (n + 500) / 1000).collect();
     let host = host_jumps(&out, &per_period);
-    judge("cortex-m3", &run.summary, &host, &recs);
+    judge("stm32f103", &run.summary, &host, &recs);
 }

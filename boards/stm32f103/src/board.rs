@@ -116,16 +116,24 @@ fn port(p: Pin) -> &'static pac::gpioa::RegisterBlock {
 }
 
 /// Clocks, pins, the two USARTs and TIM2; the transceiver left listening.
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub fn init() {
     clocks();
+    init_without_clocks();
+    timer();
+}
+
+/// The peripheral clock enables, the pins and the two USARTs (the `qemu` variant's start:
+/// QEMU models no RCC, so `clocks` would wait for ever, src/qemu.rs).
+pub(crate) fn init_without_clocks() {
     enable_peripheral_clocks();
     pins();
     usart_init(BUS, BUS_BRR);
     usart_init(TELEMETRY, TELEMETRY_BRR);
-    timer();
 }
 
 /// HSE 8 MHz → PLL × 9 = 72 MHz SYSCLK; AHB and APB2 ÷1, APB1 ÷2 (36 MHz, its maximum).
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn clocks() {
     let rcc = rcc();
     rcc.cr.modify(|_, w| w.hseon().set_bit()); // RCC_CR HSEON (§7.3.1)
@@ -226,7 +234,7 @@ fn set(p: Pin, high: bool) {
 }
 
 /// 8N1 (CR1 M = 0, CR2 STOP = 00: reset values), transmitter and receiver on (§27.6.4).
-fn usart_init(u: *const pac::usart1::RegisterBlock, brr: u32) {
+pub(crate) fn usart_init(u: *const pac::usart1::RegisterBlock, brr: u32) {
     let u = usart(u);
     // SAFETY: BRR holds a 16-bit mantissa.fraction; `brr()` yields 0x48 or 0x24.
     u.brr.write(|w| unsafe { w.bits(brr) });
@@ -235,6 +243,7 @@ fn usart_init(u: *const pac::usart1::RegisterBlock, brr: u32) {
 }
 
 /// TIM2 up-counting at 1 MHz, wrapping every 10 ms.
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn timer() {
     let t = tim2();
     t.psc.write(|w| w.psc().bits(TIM2_PSC)); // TIMx_PSC (§15.4.11)
@@ -248,12 +257,14 @@ fn timer() {
 
 /// Drives the compute-time pin.
 #[inline(always)]
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub fn timing_pin(high: bool) {
     set(TIMING, high);
 }
 
 /// Transceiver to transmit.
 #[cfg(not(feature = "cm530"))]
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn drive() {
     set(DIR, true);
 }
@@ -279,10 +290,12 @@ fn listen() {
 /// TIM2's 100 Hz tick and a microsecond clock on it, without interrupts: the update flag is
 /// polled and counted wherever the time is read, so the bus master's waits (start-up spans
 /// many periods) keep the count right.
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct TickClock {
     count: TickCount,
 }
 
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 impl TickClock {
     pub const fn new() -> Self {
         TickClock {
@@ -371,9 +384,20 @@ fn report(e: RxError) {
 #[cfg(not(feature = "defmt"))]
 fn report(_: RxError) {}
 
+/// One byte from `u` if one was received (RXNE; reading SR then DR clears it, §27.6.1), line
+/// errors not looked at: the `qemu` variant's event line.
+#[cfg(feature = "qemu")]
+pub(crate) fn read_byte(u: *const pac::usart1::RegisterBlock) -> Option<u8> {
+    let u = usart(u);
+    if u.sr.read().bits() & SR_RXNE == 0 {
+        return None;
+    }
+    Some(u.dr.read().dr().bits() as u8)
+}
+
 /// Waits for room in the transmit data register (TXE), then queues `b`. The SR read and the
 /// DR write also clear TC, so `flush` waits for this byte (§27.6.1 TC).
-fn write_byte(u: *const pac::usart1::RegisterBlock, b: u8) {
+pub(crate) fn write_byte(u: *const pac::usart1::RegisterBlock, b: u8) {
     let u = usart(u);
     while u.sr.read().bits() & SR_TXE == 0 {}
     u.dr.write(|w| w.dr().bits(u16::from(b)));
@@ -431,6 +455,7 @@ impl embedded_io::Write for BusUart {
 }
 
 /// The transceiver direction as the master's DE pin: high = drive the bus.
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct DirectionPin;
 
 impl embedded_hal::digital::ErrorType for DirectionPin {
@@ -457,6 +482,7 @@ pub fn telemetry_write(bytes: &[u8]) {
 }
 
 /// The board side of the shared loop (`brail_firmware::app::Board`).
+#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct Hooks<'a> {
     pub clock: &'a TickClock,
 }

@@ -7,10 +7,19 @@
 //! READs, `Firmware::period` with the timing pin (PB12) high for exactly that compute part,
 //! the SYNC_WRITE of Moving Speed, and the period's 80-byte telemetry record. Pins, clocks and
 //! registers: src/board.rs; building and flashing: docs/firmware.md §10.
+//!
+//! With the `qemu` feature: the same loop and USART code on QEMU's `stm32vldiscovery`
+//! machine, the clock, the direction line and the timing pin replaced by what QEMU can run
+//! in lockstep with the simulated robot (src/qemu.rs).
 #![no_std]
 #![no_main]
 
 mod board;
+#[cfg(feature = "qemu")]
+mod qemu;
+
+#[cfg(all(feature = "qemu", feature = "cm530"))]
+compile_error!("the `qemu` variant uses the OpenCM9.04's USARTs (USART3 carries its events)");
 
 use brail_firmware::app;
 use brail_firmware::bus::{BusConfig, BusMaster};
@@ -18,6 +27,7 @@ use cortex_m_rt::entry;
 #[cfg(feature = "defmt")]
 use defmt_rtt as _;
 
+#[cfg(not(feature = "qemu"))]
 #[entry]
 fn main() -> ! {
     board::init();
@@ -37,6 +47,41 @@ fn main() -> ! {
     let _ = refusal;
     board::halt()
 }
+
+#[cfg(feature = "qemu")]
+#[entry]
+fn main() -> ! {
+    use core::cell::Cell;
+    qemu::init();
+    qemu::paint_stack();
+    let clock = qemu::TickClock::start(qemu::calibrate());
+    let (sent, incoming) = (Cell::new(0u8), Cell::new(0u8));
+    let uart = qemu::BusUart {
+        sent: &sent,
+        incoming: &incoming,
+    };
+    let de = qemu::DirectionPin {
+        sent: &sent,
+        incoming: &incoming,
+        clock: &clock,
+        raised_at: 0,
+    };
+    let mut bus = BusMaster::new(uart, de, &clock, BusConfig::default());
+    // Returns only if start-up refused (the marker and the servo's ID went out first).
+    let _refusal = app::run(
+        &mut bus,
+        &mut qemu::Hooks {
+            clock: &clock,
+            start: 0,
+        },
+    );
+    board::halt()
+}
+
+/// The tick only ends the WFI of `qemu::TickClock::wait_tick`; the work is done there.
+#[cfg(feature = "qemu")]
+#[cortex_m_rt::exception]
+fn SysTick() {}
 
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {

@@ -1,76 +1,60 @@
-//! Cortex-M3 board layer: the only module with `unsafe` and chip registers.
+//! The `qemu` variant: this board's USART code on QEMU's `stm32vldiscovery` machine
+//! (STM32F100RB: a Cortex-M3, the STM32 USARTs at the F103's addresses, 128 KB flash, 8 KB RAM),
+//! for the MCU-in-the-loop and the instruction counts (docs/firmware.md §11).
 //!
-//! Two variants, one table each (docs/firmware.md):
-//! - `qemu` (default): QEMU's `lm3s6965evb` machine, used for MCU-in-the-loop and instruction
-//!   counts. QEMU connects the three PL011 UARTs (ARM PL011 TRM, DDI 0183; LM3S6965 data
-//!   sheet, memory map) to its `-serial` options in order:
+//! QEMU 7.2 models the USARTs there but not the RCC, the timers or the GPIO (reads give 0,
+//! writes are dropped: `-d unimp`), so this variant replaces what depends on them:
 //!
-//!   | UART | base | use |
-//!   |---|---|---|
-//!   | UART0 | 0x4000_C000 | the servo bus (`brail serve`'s pty) |
-//!   | UART1 | 0x4000_D000 | telemetry records |
-//!   | UART2 | 0x4000_E000 | the bus-direction line: events to the MCU-in-the-loop bridge |
+//! | product | here | why |
+//! |---|---|---|
+//! | HSE × 9 PLL set-up (`board::clocks`) | skipped | it waits on RCC_CR HSERDY, which never reads 1 |
+//! | TIM2 update flag, 100 Hz | SysTick on the core clock, calibrated in instructions | TIM2 is not modelled |
+//! | direction pin PB5 | a line to the MCU-in-the-loop bridge on USART3 | no GPIO, and QEMU's USART has no wire time |
+//! | timing pin PB12 | the compute part's instructions, reported on USART3 | no GPIO |
 //!
-//!   QEMU's UARTs have no wire time and the machine no RS-485 transceiver, so the direction
-//!   pin is a line to the bridge: dropping it sends [`EVENT_BURST`] (bytes sent, emulated
-//!   time) on UART2 and waits for the bridge's go-ahead byte, by which time the servos'
-//!   answer is on its way into UART0. [`EVENT_COMPUTE`] reports the instructions of each
-//!   period's compute part.
-//! - STM32F103 (CM-530 / OpenCM9.04): USART1 (PA9 TX, PA10 RX) at 1 Mbps with a direction
-//!   pin; see docs/firmware.md for the board pin tables and flashing.
+//! The USARTs are the product's own code (`board::usart_init`, `write_byte`, `bus_read`,
+//! TXE/TC/RXNE): QEMU connects USART1 (the servo bus, `brail serve`'s pty), USART2 (telemetry)
+//! and USART3 (events) to its `-serial` options in that order.
 //!
-//! The clock is SysTick on the core clock. Under `-icount shift=0` one instruction is 1 ns of
-//! QEMU's virtual time and SysTick counts `calibrate()` ticks per 1e6 instructions (12 500
-//! measured, i.e. 12.5 MHz), so the 10 ms period is that many ticks × 10.
+//! Lockstep: dropping the direction line sends [`EVENT_BURST`] (bytes sent, emulated time) on
+//! USART3 and waits, the clock held, for the bridge's go-ahead, by which time the servos'
+//! answer is on its way into USART1. Under `-icount shift=0` one instruction is 1 ns of
+//! QEMU's virtual time, and SysTick counts `calibrate()` ticks per 10⁶ instructions.
 
+use crate::board;
 use brail_firmware::app::{TickCount, TickSource};
 use core::cell::Cell;
+use stm32f1::stm32f103 as pac;
 
-/// PL011 registers (DDI 0183): data, flags. UARTn base = UART0 + n × 0x1000.
-const UART0: usize = 0x4000_C000;
-const UART1: usize = 0x4000_D000;
-const UART2: usize = 0x4000_E000;
-const DR: usize = 0x000;
-const FR: usize = 0x018;
-const LCR_H: usize = 0x02C;
-const CR: usize = 0x030;
-/// LCR_H: 8 data bits (WLEN = 0b11), FIFOs enabled (FEN; off at reset, a 1-byte holding
-/// register then). CR: UART, transmitter and receiver enabled.
-const LCR_H_8N1_FIFO: u32 = 0b0111_0000;
-const CR_ENABLE: u32 = (1 << 9) | (1 << 8) | 1;
-/// FR bits: transmit FIFO full, receive FIFO empty, busy.
-const FR_TXFF: u32 = 1 << 5;
-const FR_RXFE: u32 = 1 << 4;
-const FR_BUSY: u32 = 1 << 3;
+/// USART3 (RM0008 §3.3 memory map, 0x4000_4800): the events to the bridge.
+const EVENTS: *const pac::usart1::RegisterBlock = pac::USART3::PTR;
+
+/// Event: the master dropped the direction line after `n: u8` bytes, at `t: u32` µs
+/// (little-endian) of the firmware's clock.
+pub const EVENT_BURST: u8 = 0xDE;
+/// Event: the compute part of a period took `n: u32` instructions (little-endian).
+pub const EVENT_COMPUTE: u8 = 0xC0;
+/// Event: the stack's high-water mark so far, `n: u32` bytes below the initial SP
+/// (little-endian); [`STACK_WINDOW`] means at least that (the paint is all gone).
+pub const EVENT_STACK: u8 = 0x5C;
+/// The bytes below the initial SP that [`paint_stack`] fills: the measured range of the
+/// stack, 7 of the machine's 8 KB (the image has no statics; the OpenCM9.04 has 20 KB).
+pub const STACK_WINDOW: usize = 7 * 1024;
+/// The paint: a word the firmware is unlikely to leave in a frame.
+const PAINT: u32 = 0xC5AC_CE55;
 
 /// SysTick (ARMv7-M ARM B3.3): control and status, reload, current value.
 const SYST_CSR: usize = 0xE000_E010;
 const SYST_RVR: usize = 0xE000_E014;
 const SYST_CVR: usize = 0xE000_E018;
 /// CSR bits: COUNTFLAG (set at each wrap, cleared by reading CSR), clock source = core,
-/// enable.
+/// enable; TICKINT: the wrap also raises the SysTick exception, which ends a WFI.
 const CSR_COUNTFLAG: u32 = 1 << 16;
 const CSR_CORE: u32 = 0b100;
 const CSR_CORE_ENABLE: u32 = 0b101;
-/// TICKINT: the wrap also raises the SysTick exception, which ends a WFI.
 const CSR_TICKINT: u32 = 0b010;
 /// SysTick's counter is 24 bits wide.
 const SYST_MAX: u32 = 0x00FF_FFFF;
-
-/// UART2 event: the master dropped the direction pin after `n: u8` bytes, at `t: u32` µs
-/// (little-endian) of the firmware's clock.
-pub const EVENT_BURST: u8 = 0xDE;
-/// UART2 event: the compute part of a period took `n: u32` instructions (little-endian).
-pub const EVENT_COMPUTE: u8 = 0xC0;
-/// UART2 event: the stack's high-water mark so far, `n: u32` bytes below the initial SP
-/// (little-endian); [`STACK_WINDOW`] means at least that (the paint is all gone).
-pub const EVENT_STACK: u8 = 0x5C;
-
-/// The bytes below the initial SP that [`paint_stack`] fills: the measured range of the
-/// stack (the STM32F103CB has 20 KB of RAM; the ATmega128 build's peak is ≈ 3.4 KB).
-pub const STACK_WINDOW: usize = 8 * 1024;
-/// The paint: a word the firmware is unlikely to leave in a frame.
-const PAINT: u32 = 0xC5AC_CE55;
 
 extern "C" {
     /// The initial SP (cortex-m-rt's link.x: the top of RAM).
@@ -84,8 +68,8 @@ fn stack_top() -> usize {
 
 #[inline(always)]
 fn read(addr: usize) -> u32 {
-    // SAFETY: a memory-mapped PL011 or SysTick register of the table above; single-threaded,
-    // no interrupts.
+    // SAFETY: a SysTick register of the table above; single-threaded, the only interrupt is
+    // SysTick's, whose handler is empty.
     unsafe { (addr as *const u32).read_volatile() }
 }
 
@@ -95,25 +79,25 @@ fn write(addr: usize, v: u32) {
     unsafe { (addr as *mut u32).write_volatile(v) }
 }
 
-fn uart_write(base: usize, b: u8) {
-    while read(base + FR) & FR_TXFF != 0 {}
-    write(base + DR, b as u32);
-}
-
-fn uart_read(base: usize) -> Option<u8> {
-    if read(base + FR) & FR_RXFE != 0 {
-        return None;
-    }
-    // Error bits 8..=11 are dropped: a byte with a line error goes on as received and the
-    // packet checksum rejects it.
-    Some(read(base + DR) as u8)
-}
-
-/// The three UARTs as 8N1 with FIFOs (QEMU ignores the baud rate).
+/// The product's pins and USARTs (QEMU drops the GPIO and AFIO writes) and USART3 for the
+/// events; no clock set-up and no TIM2 (see the module table).
 pub fn init() {
-    for base in [UART0, UART1, UART2] {
-        write(base + LCR_H, LCR_H_8N1_FIFO);
-        write(base + CR, CR_ENABLE);
+    board::init_without_clocks();
+    board::usart_init(EVENTS, 0);
+}
+
+fn event(kind: u8, value: u32) {
+    board::write_byte(EVENTS, kind);
+    for b in value.to_le_bytes() {
+        board::write_byte(EVENTS, b);
+    }
+}
+
+fn event_byte() -> u8 {
+    loop {
+        if let Some(b) = board::read_byte(EVENTS) {
+            return b;
+        }
     }
 }
 
@@ -138,7 +122,7 @@ pub fn calibrate() -> u32 {
     start.wrapping_sub(end) & SYST_MAX
 }
 
-/// Stops SysTick, keeping its count: QEMU's UART has no wire time, so the waits for the
+/// Stops SysTick, keeping its count: QEMU's USART has no wire time, so the waits for the
 /// bridge (host time, which would otherwise pass as virtual time) are taken with the clock
 /// held, and the firmware sees only the wire times the bridge reports.
 fn hold_clock() {
@@ -149,8 +133,8 @@ fn release_clock() {
     write(SYST_CSR, CSR_CORE_ENABLE | CSR_TICKINT);
 }
 
-/// The 100 Hz tick and a microsecond clock on SysTick, without interrupts: COUNTFLAG is
-/// polled and counted wherever the time is read (start-up spans many periods).
+/// The 100 Hz tick and a microsecond clock on SysTick: COUNTFLAG is polled and counted
+/// wherever the time is read (start-up spans many periods), as the product's TIM2 flag is.
 pub struct TickClock {
     count: TickCount,
     /// SysTick ticks per millisecond.
@@ -163,7 +147,7 @@ impl TickClock {
     pub fn start(per_ms: u32) -> Self {
         let reload = (per_ms.max(1) * 10).min(SYST_MAX + 1) - 1;
         // Stopped, but on the core clock: QEMU starts a SysTick enabled together with a clock
-        // source change on the old source (the unconnected reference clock) and stops it.
+        // source change on the old source and stops it.
         write(SYST_CSR, CSR_CORE);
         write(SYST_RVR, reload);
         write(SYST_CVR, 0);
@@ -236,9 +220,11 @@ impl brail_firmware::bus::Clock for TickClock {
     }
 }
 
-/// UART0 as the bus master's UART.
+/// USART1 as the bus master's UART: the product's byte code, and the count of the bytes sent
+/// and announced that the lockstep needs.
 pub struct BusUart<'a> {
-    /// Bytes written since the direction pin was last dropped (shared with [`DirectionPin`]).
+    /// Bytes written since the direction line was last dropped (shared with
+    /// [`DirectionPin`]).
     pub sent: &'a Cell<u8>,
     /// Reply bytes the bridge announced and not yet read (shared with [`DirectionPin`]).
     pub incoming: &'a Cell<u8>,
@@ -251,60 +237,54 @@ impl embedded_io::ErrorType for BusUart<'_> {
 impl embedded_io::Read for BusUart<'_> {
     /// One byte per call, blocking until it arrives (the master asks `read_ready` first).
     fn read(&mut self, buf: &mut [u8]) -> Result<usize, Self::Error> {
-        let Some(slot) = buf.first_mut() else {
-            return Ok(0);
-        };
-        loop {
-            if let Some(b) = uart_read(UART0) {
-                *slot = b;
-                self.incoming.set(self.incoming.get().saturating_sub(1));
-                return Ok(1);
-            }
-        }
+        let n = embedded_io::Read::read(&mut board::BusUart, buf)?;
+        self.incoming
+            .set(self.incoming.get().saturating_sub(n as u8));
+        Ok(n)
     }
 }
 
 impl embedded_io::ReadReady for BusUart<'_> {
-    /// While announced reply bytes are still on their way through QEMU (its UART FIFO holds
-    /// 16, a reply may be longer), waits for them with the clock held.
+    /// While announced reply bytes are still on their way through QEMU (its USART holds one
+    /// byte, a reply is up to 14), waits for the next with the clock held. The hold is taken
+    /// whether or not the byte is there yet: each stop and start of SysTick drops part of a
+    /// tick in QEMU, so holding only for a late byte would let the host's timing into the
+    /// firmware's clock (two runs then drifted apart by microseconds, and once a tick).
     fn read_ready(&mut self) -> Result<bool, Self::Error> {
-        let empty = || read(UART0 + FR) & FR_RXFE != 0;
-        if empty() && self.incoming.get() > 0 {
+        let ready = || embedded_io::ReadReady::read_ready(&mut board::BusUart).unwrap_or(false);
+        if self.incoming.get() > 0 {
             hold_clock();
-            while empty() {}
+            while !ready() {}
             release_clock();
         }
-        Ok(!empty())
+        Ok(ready())
     }
 }
 
 impl embedded_io::Write for BusUart<'_> {
     fn write(&mut self, buf: &[u8]) -> Result<usize, Self::Error> {
-        for &b in buf {
-            uart_write(UART0, b);
-            self.sent.set(self.sent.get().saturating_add(1));
-        }
-        Ok(buf.len())
+        let n = embedded_io::Write::write(&mut board::BusUart, buf)?;
+        self.sent.set(self.sent.get().saturating_add(n as u8));
+        Ok(n)
     }
 
-    /// Returns once the last byte has left the UART (FR.BUSY clear).
+    /// The product's: returns once TC says the last byte is out.
     fn flush(&mut self) -> Result<(), Self::Error> {
-        while read(UART0 + FR) & FR_BUSY != 0 {}
-        Ok(())
+        embedded_io::Write::flush(&mut board::BusUart)
     }
 }
 
 /// One byte on the wire: 10 bit times at the bus's 1 Mbit/s (8N1), µs.
 const BYTE_US: u32 = 10;
 
-/// The direction line to the MCU-in-the-loop bridge (see the module docs). It also stands in
-/// for the wire time QEMU's UART does not have: the pin drops once the bytes would be out
-/// (10 µs each), and returns once the bridge says the servos' answer would be complete.
+/// The direction line to the bridge (see the module docs). It also stands in for the wire
+/// time QEMU's USART does not have: the line drops once the bytes would be out (10 µs each),
+/// and returns once the bridge says the servos' answer would be complete.
 pub struct DirectionPin<'a> {
     pub sent: &'a Cell<u8>,
     pub incoming: &'a Cell<u8>,
     pub clock: &'a TickClock,
-    /// When the pin went high, µs.
+    /// When the line went high, µs.
     pub raised_at: u32,
 }
 
@@ -336,18 +316,15 @@ impl embedded_hal::digital::OutputPin for DirectionPin<'_> {
         }
         let dropped = self.raised_at.wrapping_add(n as u32 * BYTE_US);
         self.wait_until(dropped);
-        let [a, b, c, d] = dropped.to_le_bytes();
-        for byte in [EVENT_BURST, n, a, b, c, d] {
-            uart_write(UART2, byte);
+        board::write_byte(EVENTS, EVENT_BURST);
+        board::write_byte(EVENTS, n);
+        for b in dropped.to_le_bytes() {
+            board::write_byte(EVENTS, b);
         }
         let mut go = [0u8; 6];
         hold_clock();
         for slot in go.iter_mut() {
-            *slot = loop {
-                if let Some(b) = uart_read(UART2) {
-                    break b;
-                }
-            };
+            *slot = event_byte();
         }
         release_clock();
         let [_, a, b, c, d, m] = go;
@@ -357,18 +334,36 @@ impl embedded_hal::digital::OutputPin for DirectionPin<'_> {
     }
 }
 
-/// UART1: the period's telemetry record.
-pub fn telemetry_write(bytes: &[u8]) {
-    for &b in bytes {
-        uart_write(UART1, b);
-    }
+/// The product loop's board hooks here: the SysTick tick, the product's telemetry USART, and
+/// in place of the timing pin the compute part's instructions and the stack's high-water
+/// mark, reported on USART3.
+pub struct Hooks<'a> {
+    pub clock: &'a TickClock,
+    /// SysTick count when the compute part began.
+    pub start: u32,
 }
 
-/// UART2: the instructions of one period's compute part.
-pub fn report_compute(instructions: u32) {
-    uart_write(UART2, EVENT_COMPUTE);
-    for b in instructions.to_le_bytes() {
-        uart_write(UART2, b);
+impl brail_firmware::app::Board for Hooks<'_> {
+    type Ticks = TickClock;
+    fn ticks(&self) -> &TickClock {
+        self.clock
+    }
+
+    fn timing_pin(&mut self, high: bool) {
+        let now = self.clock.now_ticks();
+        if high {
+            self.start = now;
+        } else {
+            event(
+                EVENT_COMPUTE,
+                self.clock.instructions(now.wrapping_sub(self.start)),
+            );
+            event(EVENT_STACK, stack_peak());
+        }
+    }
+
+    fn telemetry(&mut self, bytes: &[u8]) {
+        board::telemetry_write(bytes);
     }
 }
 
@@ -380,8 +375,8 @@ pub fn paint_stack() {
     let mut at = stack_top() - STACK_WINDOW;
     while at < limit {
         // SAFETY: below the live stack (128 bytes under this frame's SP) and above the
-        // statics (the lm3s6965 has 64 KB of RAM, the image 0 B of statics); no interrupt is
-        // enabled yet.
+        // statics (the image has none; the window leaves the machine's lowest 1 KB); no
+        // interrupt is enabled yet.
         unsafe { (at as *mut u32).write_volatile(PAINT) };
         at += 4;
     }
@@ -397,12 +392,4 @@ pub fn stack_peak() -> u32 {
         at += 4;
     }
     (top - at.min(top)) as u32
-}
-
-/// UART2: the stack's high-water mark ([`stack_peak`]).
-pub fn report_stack(bytes: u32) {
-    uart_write(UART2, EVENT_STACK);
-    for b in bytes.to_le_bytes() {
-        uart_write(UART2, b);
-    }
 }

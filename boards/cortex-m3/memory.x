@@ -1,7 +1,0 @@
-/* QEMU lm3s6965evb: 256 KiB flash, 64 KiB SRAM. (STM32F103RE of the CM-530: 512 KiB / 64 KiB;
-   STM32F103CB of the OpenCM9.04: 128 KiB / 20 KiB: docs/firmware.md.) */
-MEMORY
-{
-  FLASH : ORIGIN = 0x00000000, LENGTH = 256K
-  RAM : ORIGIN = 0x20000000, LENGTH = 64K
-}
