@@ -101,5 +101,11 @@ build_board_images() {
   # Its USART code and the loop on QEMU's stm32vldiscovery, for the MCU-in-the-loop
   # (boards/stm32f103/src/qemu.rs, hil-tests mcu.rs).
   (cd boards/stm32f103 && cargo +stable build --release --features qemu --target-dir target-qemu)
+  # The product's other variants must keep building: the CM-530's pins, the image behind the
+  # ROBOTIS bootloader, defmt logging (docs/firmware.md, "The STM32F103 image").
+  local feature
+  for feature in cm530 opencm-bootloader defmt; do
+    (cd boards/stm32f103 && cargo +stable build --release --features "$feature" --target-dir target-variants)
+  done
   arm-none-eabi-size boards/stm32f103/target/thumbv7m-none-eabi/release/brail-board-stm32f103
 }
