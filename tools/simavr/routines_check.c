@@ -153,6 +153,30 @@ static uint32_t first(enum op op, uint8_t cls) {
     }
 }
 
+/* One mismatch line: the operands, what the board's routine gave and the reference. */
+static void report_mismatch(uint32_t a, uint32_t b, uint32_t got, uint32_t want) {
+    puts0("mismatch ");
+    hex(a);
+    put(' ');
+    hex(b);
+    puts0(" got ");
+    hex(got);
+    puts0(" want ");
+    hex(want);
+    put('\n');
+}
+
+/* One class line, which hil-tests/tests/avr_routines.rs reads. */
+static void report_class(const char *name, uint32_t tested, uint32_t mismatches) {
+    puts0("class ");
+    puts0(name);
+    puts0(" tested ");
+    dec(tested);
+    puts0(" mismatches ");
+    dec(mismatches);
+    put('\n');
+}
+
 static void check(const char *name, enum op op, binary_fn fast, binary_fn reference,
                   uint8_t cls, uint32_t count) {
     uint32_t mismatches = 0;
@@ -165,28 +189,10 @@ static void check(const char *name, enum op op, binary_fn fast, binary_fn refere
             b = t;
         }
         uint32_t got = fast(a, b), want = reference(a, b);
-        if (got != want) {
-            if (mismatches < 8) {
-                puts0("mismatch ");
-                hex(a);
-                put(' ');
-                hex(b);
-                puts0(" got ");
-                hex(got);
-                puts0(" want ");
-                hex(want);
-                put('\n');
-            }
-            mismatches++;
-        }
+        if (got != want && mismatches++ < 8)
+            report_mismatch(a, b, got, want);
     }
-    puts0("class ");
-    puts0(name);
-    puts0(" tested ");
-    dec(count);
-    puts0(" mismatches ");
-    dec(mismatches);
-    put('\n');
+    report_class(name, count, mismatches);
 }
 
 static uint8_t src[300], dst[300];
@@ -215,15 +221,8 @@ static void check_mem(void) {
             tested++;
         }
     }
-    puts0("class mem-copy tested ");
-    dec(tested);
-    puts0(" mismatches ");
-    dec(copy_bad);
-    puts0("\nclass mem-set tested ");
-    dec(tested);
-    puts0(" mismatches ");
-    dec(set_bad);
-    put('\n');
+    report_class("mem-copy", tested, copy_bad);
+    report_class("mem-set", tested, set_bad);
 }
 
 /* The low 32 bits of a·b by shifts and adds: the reference for the board's __mulsi3
@@ -264,25 +263,10 @@ static void check_imul(void) {
         for (uint32_t i = 0; i < COUNT; i++) {
             uint32_t a = int_operand(cls), b = int_operand(cls);
             uint32_t got = fast_mulsi3(a, b), want = shift_add_product(a, b);
-            if (got != want && mismatches++ < 5) {
-                puts0("mismatch ");
-                hex(a);
-                put(' ');
-                hex(b);
-                puts0(" got ");
-                hex(got);
-                puts0(" want ");
-                hex(want);
-                put('\n');
-            }
+            if (got != want && mismatches++ < 8)
+                report_mismatch(a, b, got, want);
         }
-        puts0("class ");
-        puts0(names[cls]);
-        puts0(" tested ");
-        dec(COUNT);
-        puts0(" mismatches ");
-        dec(mismatches);
-        put('\n');
+        report_class(names[cls], COUNT, mismatches);
     }
 }
 
