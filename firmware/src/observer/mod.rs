@@ -334,7 +334,10 @@ impl Observer {
     }
 
     /// The takeoff: from the stance estimate at the current sample, L_cm = σ − m (r × v) and
-    /// the CM's position and velocity J θ̇ (3) relative to the toe become the flight's.
+    /// the CM's position and velocity J θ̇ (3) relative to the toe become the flight's. Out of
+    /// line: its configuration and rows stay out of the take-off's frame, which is on the
+    /// ATmega128's deepest stack path (the liftoff test).
+    #[inline(never)]
     pub fn enter_flight(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
         if !self.mode.is_stance() {
             return;
@@ -516,7 +519,9 @@ impl Observer {
     }
 
     fn enter_stance(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape, sigma: f32) {
-        let t = shape_terms(model, theta_b);
+        let t = self.terms_at(model, theta_b);
+        // The stance interval after the strike starts here (`stage`).
+        self.sample = Sample::Terms(*theta_b, t);
         let eq = deflection(model, t.x0);
         self.momentum = sigma;
         self.mode = ContactMode::HeelUp;
@@ -566,14 +571,14 @@ impl Observer {
         }
     }
 
-    /// The stage of the path at `s`; at the period's start, the previous step's sample
-    /// terms when they are at that θ_b (unless a fault or restart came between): the same
-    /// values, computed once.
+    /// The stage of the path at `s`; the sample's terms when they are at that θ_b (the
+    /// previous step's end at the period's start, a contact's point after it; unless a fault
+    /// or restart came between): the same values, computed once.
     #[inline(always)] // a frame of its own would deepen the stance path's stack
     fn stage(&self, model: &Model<f32>, path: &ShapePath, s: f32) -> Stage {
         let (tb, wb) = path.at(s);
         match self.sample {
-            Sample::Terms(tb0, t) if s == 0.0 && tb0 == tb => (t, wb, tb),
+            Sample::Terms(tb0, t) if tb0 == tb => (t, wb, tb),
             _ => (shape_terms(model, &tb), wb, tb),
         }
     }
@@ -728,7 +733,10 @@ impl Observer {
     fn take_off_at(&mut self, model: &Model<f32>, path: &ShapePath, s_a: f32, at: &Stage) {
         self.enter_flight(model, &at.2, &at.1);
         let l = self.momentum;
-        self.theta1 += flight_quadrature(model, path, s_a, 1.0, l);
+        // From the stage's terms; the end's are left for θ̇1 at the end sample and the next
+        // period's start.
+        self.sample = Sample::Terms(at.2, at.0);
+        self.theta1 += self.flight_quadrature(model, path, s_a, 1.0, l);
         let (cm, v) = ballistic(model, self.cm, self.cm_velocity, (1.0 - s_a) * path.h);
         self.cm = cm;
         self.cm_velocity = v;
@@ -797,12 +805,13 @@ impl Observer {
         };
         // Before the contact: the start sample extrapolated.
         let pre = before_contact(input);
-        self.theta1 += flight_quadrature(model, &pre, 0.0, at, l);
+        // It leaves the contact's terms as the sample, for the impact and the interval after.
+        self.theta1 += self.flight_quadrature(model, &pre, 0.0, at, l);
         let (cm_c, v_c) = ballistic(model, self.cm, self.cm_velocity, at * h);
         self.cm = cm_c;
         self.cm_velocity = v_c;
         let (tb_c, wb_c) = pre.at(at);
-        let t = shape_terms(model, &tb_c);
+        let t = self.terms_at(model, &tb_c);
         let theta1_dot = row_rate(&t.mf, l, &wb_c);
         let event = if toe_first {
             let sigma = toe_impact(model, self.theta1, &tb_c, theta1_dot, &wb_c, v_c);
@@ -831,6 +840,43 @@ impl Observer {
     /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
     /// of `flight_period`'s frame, which is live during the impact's.
     #[inline(never)]
+    /// ∫ θ̇1 ds·h over [s_a, s_b] in flight (θ̇1 does not depend on θ1: Simpson's rule, which
+    /// is what RK4 reduces to), the start's terms from the sample when it is of that shape,
+    /// and the end's left as the sample (a contact's, when `s_b` is one). The three points
+    /// are evaluated out of line, so that no stage is in this frame (the liftoff test's
+    /// take-off is on the ATmega128's deepest stack path).
+    fn flight_quadrature(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        s_a: f32,
+        s_b: f32,
+        l: f32,
+    ) -> f32 {
+        let f0 = self.flight_rate_at(model, path, s_a, l, false);
+        let fm = self.flight_rate_at(model, path, 0.5 * (s_a + s_b), l, false);
+        let f1 = self.flight_rate_at(model, path, s_b, l, true);
+        simpson((s_b - s_a) * path.h, f0, fm, f1)
+    }
+
+    /// θ̇1 in flight at the path's point `s` (the sample's terms when they are of its shape);
+    /// with `keep`, that point's terms become the sample.
+    #[inline(never)]
+    fn flight_rate_at(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        s: f32,
+        l: f32,
+        keep: bool,
+    ) -> f32 {
+        let (t, wb, tb) = self.stage(model, path, s);
+        if keep {
+            self.sample = Sample::Terms(tb, t);
+        }
+        row_rate(&t.mf, l, &wb)
+    }
+
     fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
         let (t0, wb0, _) = self.stage(model, path, 0.0);
         let (tb_m, wb_m) = path.at(0.5);
@@ -849,6 +895,14 @@ impl Observer {
         match &self.sample {
             Sample::Terms(tb, t) if tb == theta_b => [t.x0, t.y0],
             _ => model.two_link_cm(*theta_b),
+        }
+    }
+
+    /// The shape terms at θ_b: the sample's when they are of θ_b, else made.
+    fn terms_at(&self, model: &Model<f32>, theta_b: &Shape) -> ShapeTerms {
+        match &self.sample {
+            Sample::Terms(tb, t) if tb == theta_b => *t,
+            _ => shape_terms(model, theta_b),
         }
     }
 
@@ -992,17 +1046,6 @@ fn toe_impact(
 ) -> f32 {
     let cfg = Configuration::new(&[theta1, theta_b[0], theta_b[1], theta_b[2]]);
     model.post_impact_sigma(&cfg, &[theta1_dot, omega_b[0], omega_b[1], omega_b[2]], v)
-}
-
-/// ∫ θ̇1 ds·h over [s_a, s_b] in flight (θ̇1 does not depend on θ1: Simpson's rule, which is
-/// what RK4 reduces to).
-fn flight_quadrature(model: &Model<f32>, path: &ShapePath, s_a: f32, s_b: f32, l: f32) -> f32 {
-    let f = |s: f32| {
-        let (tb, wb) = path.at(s);
-        row_rate(&shape_terms(model, &tb).mf, l, &wb)
-    };
-    let (f0, fm, f1) = (f(s_a), f(0.5 * (s_a + s_b)), f(s_b));
-    simpson((s_b - s_a) * path.h, f0, fm, f1)
 }
 
 /// Simpson's rule over `span` from the integrand at the start, the midpoint and the end.
