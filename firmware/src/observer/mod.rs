@@ -444,11 +444,11 @@ impl Observer {
         match self.mode {
             ContactMode::HeelDown => 0.0,
             ContactMode::HeelUp => {
-                let t = shape_terms(model, theta_b);
+                let t = self.terms_at(model, theta_b);
                 row_rate(&t.ms, self.momentum, omega_b)
             }
             ContactMode::Flight => {
-                let t = shape_terms(model, theta_b);
+                let t = self.terms_at(model, theta_b);
                 row_rate(&t.mf, self.momentum, omega_b)
             }
             ContactMode::HeelContact => {
@@ -731,11 +731,11 @@ impl Observer {
     /// The flight from `s_a` (the stage `at`) to the period's end.
     #[inline(never)] // its temporaries stay out of liftoff_period's frame
     fn take_off_at(&mut self, model: &Model<f32>, path: &ShapePath, s_a: f32, at: &Stage) {
+        // The stage's terms for the take-off's θ̇1 and the quadrature's start; the quadrature
+        // leaves the end's for θ̇1 at the end sample and the next period's start.
+        self.sample = Sample::Terms(at.2, at.0);
         self.enter_flight(model, &at.2, &at.1);
         let l = self.momentum;
-        // From the stage's terms; the end's are left for θ̇1 at the end sample and the next
-        // period's start.
-        self.sample = Sample::Terms(at.2, at.0);
         self.theta1 += self.flight_quadrature(model, path, s_a, 1.0, l);
         let (cm, v) = ballistic(model, self.cm, self.cm_velocity, (1.0 - s_a) * path.h);
         self.cm = cm;
