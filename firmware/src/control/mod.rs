@@ -88,13 +88,11 @@ impl<S: Scalar> PhaseDynamics<S> {
         cfg: &Configuration<S>,
         theta_dot: &Vec4<S>,
     ) -> Self {
-        Self::from_mass(
-            model,
+        PhaseDynamics {
             support,
-            Self::mass_of(model, support, cfg),
-            cfg,
-            theta_dot,
-        )
+            mass: Self::mass_of(model, support, cfg),
+            bias: Self::bias_of(model, support, cfg, theta_dot),
+        }
     }
 
     /// M of the phase (it depends on the shape alone: `cfg` may be the shape's, θ1 = 0).
@@ -105,22 +103,8 @@ impl<S: Scalar> PhaseDynamics<S> {
         }
     }
 
-    /// [`Self::new`] with M given (made once for the shape and shared).
-    pub fn from_mass(
-        model: &Model<S>,
-        support: Support,
-        mass: Mat4<S>,
-        cfg: &Configuration<S>,
-        theta_dot: &Vec4<S>,
-    ) -> Self {
-        PhaseDynamics {
-            support,
-            mass,
-            bias: Self::bias_of(model, support, cfg, theta_dot),
-        }
-    }
-
-    /// Recomputes the bias at `cfg` and `theta_dot`, M kept (`from_mass` in place).
+    /// The bias at `cfg` and `theta_dot`, M kept (M made once for the shape, or taken from the
+    /// observer's held heel, and the bias at the law's state: `Firmware::law_dynamics`).
     pub fn set_bias(&mut self, model: &Model<S>, cfg: &Configuration<S>, theta_dot: &Vec4<S>) {
         self.bias = Self::bias_of(model, self.support, cfg, theta_dot);
     }
@@ -136,18 +120,6 @@ impl<S: Scalar> PhaseDynamics<S> {
             Support::Stance => model.stance_bias(cfg, theta_dot),
             Support::Flight => model.flight_bias(cfg, theta_dot),
         }
-    }
-
-    /// The same configuration at other rates θ̇: M is kept, only the bias is recomputed
-    /// (equal to `new` at those rates, bit for bit).
-    pub fn with_rates(
-        &self,
-        model: &Model<S>,
-        cfg: &Configuration<S>,
-        theta_dot: &Vec4<S>,
-    ) -> Self {
-        let bias = Self::bias_of(model, self.support, cfg, theta_dot);
-        PhaseDynamics { bias, ..*self }
     }
 
     /// Eq. (20) with θ̈_b = a_b and the contact torque τ1 (ignored in flight).
