@@ -28,26 +28,22 @@ struct Unit {
     per: f32,
 }
 
-const ANGLE: Unit = Unit {
-    size: 1e-4,
-    per: 1e4,
-};
-const RATE: Unit = Unit {
-    size: 1e-3,
-    per: 1e3,
-};
-const MOMENTUM: Unit = Unit {
-    size: 1e-4,
-    per: 1e4,
-};
-const TORQUE: Unit = Unit {
-    size: 1e-3,
-    per: 1e3,
-};
-const REQUEST: Unit = Unit {
-    size: 1e-2,
-    per: 1e2,
-};
+impl Unit {
+    /// `per` codes a unit; `size` = 1/`per`, rounded once (the nearest f32 to 10⁻ⁿ, as the
+    /// literal would be).
+    const fn per(per: f32) -> Unit {
+        Unit {
+            size: 1.0 / per,
+            per,
+        }
+    }
+}
+
+const ANGLE: Unit = Unit::per(1e4);
+const RATE: Unit = Unit::per(1e3);
+const MOMENTUM: Unit = Unit::per(1e4);
+const TORQUE: Unit = Unit::per(1e3);
+const REQUEST: Unit = Unit::per(1e2);
 const NAN_CODE: i16 = i16::MIN;
 
 /// One period, decoded.
