@@ -15,6 +15,10 @@
 //!
 //! No interrupts: the tick and the UART flags are polled, as on the ATmega128.
 
+// With `qemu`, src/qemu.rs stands in for the clock set-up, TIM2 and the pins (QEMU models
+// none of them), and their code here is compiled but not called.
+#![cfg_attr(feature = "qemu", allow(dead_code))]
+
 use brail_firmware::app::{TickCount, TickSource};
 use stm32f1::stm32f103 as pac;
 
@@ -116,7 +120,6 @@ fn port(p: Pin) -> &'static pac::gpioa::RegisterBlock {
 }
 
 /// Clocks, pins, the two USARTs and TIM2; the transceiver left listening.
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub fn init() {
     clocks();
     init_without_clocks();
@@ -133,7 +136,6 @@ pub(crate) fn init_without_clocks() {
 }
 
 /// HSE 8 MHz → PLL × 9 = 72 MHz SYSCLK; AHB and APB2 ÷1, APB1 ÷2 (36 MHz, its maximum).
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn clocks() {
     let rcc = rcc();
     rcc.cr.modify(|_, w| w.hseon().set_bit()); // RCC_CR HSEON (§7.3.1)
@@ -243,7 +245,6 @@ pub(crate) fn usart_init(u: *const pac::usart1::RegisterBlock, brr: u32) {
 }
 
 /// TIM2 up-counting at 1 MHz, wrapping every 10 ms.
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn timer() {
     let t = tim2();
     t.psc.write(|w| w.psc().bits(TIM2_PSC)); // TIMx_PSC (§15.4.11)
@@ -257,14 +258,12 @@ fn timer() {
 
 /// Drives the compute-time pin.
 #[inline(always)]
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub fn timing_pin(high: bool) {
     set(TIMING, high);
 }
 
 /// Transceiver to transmit.
 #[cfg(not(feature = "cm530"))]
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 fn drive() {
     set(DIR, true);
 }
@@ -290,12 +289,10 @@ fn listen() {
 /// TIM2's 100 Hz tick and a microsecond clock on it, without interrupts: the update flag is
 /// polled and counted wherever the time is read, so the bus master's waits (start-up spans
 /// many periods) keep the count right.
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct TickClock {
     count: TickCount,
 }
 
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 impl TickClock {
     pub const fn new() -> Self {
         TickClock {
@@ -364,10 +361,11 @@ fn rx_error(sr: u32) -> Option<RxError> {
     }
 }
 
-/// USART1: one byte if received, with the error flagged for it. Reading SR then DR clears
-/// RXNE and the error flags (§27.6.1).
-fn bus_read() -> Option<(u8, Option<RxError>)> {
-    let u = usart(BUS);
+/// One byte from `u` if received, with the error flagged for it. Reading SR then DR clears
+/// RXNE and the error flags (§27.6.1). The bus's receive, and the `qemu` variant's event
+/// line.
+pub(crate) fn receive(u: *const pac::usart1::RegisterBlock) -> Option<(u8, Option<RxError>)> {
+    let u = usart(u);
     let sr = u.sr.read().bits();
     if sr & (SR_RXNE | SR_ORE) == 0 {
         return None;
@@ -383,17 +381,6 @@ fn report(e: RxError) {
 
 #[cfg(not(feature = "defmt"))]
 fn report(_: RxError) {}
-
-/// One byte from `u` if one was received (RXNE; reading SR then DR clears it, §27.6.1), line
-/// errors not looked at: the `qemu` variant's event line.
-#[cfg(feature = "qemu")]
-pub(crate) fn read_byte(u: *const pac::usart1::RegisterBlock) -> Option<u8> {
-    let u = usart(u);
-    if u.sr.read().bits() & SR_RXNE == 0 {
-        return None;
-    }
-    Some(u.dr.read().dr().bits() as u8)
-}
 
 /// Waits for room in the transmit data register (TXE), then queues `b`. The SR read and the
 /// DR write also clear TC, so `flush` waits for this byte (§27.6.1 TC).
@@ -422,7 +409,7 @@ impl embedded_io::Read for BusUart {
             return Ok(0);
         };
         loop {
-            if let Some((b, error)) = bus_read() {
+            if let Some((b, error)) = receive(BUS) {
                 if let Some(e) = error {
                     report(e);
                 }
@@ -455,7 +442,6 @@ impl embedded_io::Write for BusUart {
 }
 
 /// The transceiver direction as the master's DE pin: high = drive the bus.
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct DirectionPin;
 
 impl embedded_hal::digital::ErrorType for DirectionPin {
@@ -482,7 +468,6 @@ pub fn telemetry_write(bytes: &[u8]) {
 }
 
 /// The board side of the shared loop (`brail_firmware::app::Board`).
-#[cfg_attr(feature = "qemu", allow(dead_code))]
 pub struct Hooks<'a> {
     pub clock: &'a TickClock,
 }

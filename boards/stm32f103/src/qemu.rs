@@ -12,7 +12,7 @@
 //! | direction pin PB5 | a line to the MCU-in-the-loop bridge on USART3 | no GPIO, and QEMU's USART has no wire time |
 //! | timing pin PB12 | the compute part's instructions, reported on USART3 | no GPIO |
 //!
-//! The USARTs are the product's own code (`board::usart_init`, `write_byte`, `bus_read`,
+//! The USARTs are the product's own code (`board::usart_init`, `write_byte`, `receive`,
 //! TXE/TC/RXNE): QEMU connects USART1 (the servo bus, `brail serve`'s pty), USART2 (telemetry)
 //! and USART3 (events) to its `-serial` options in that order.
 //!
@@ -95,7 +95,8 @@ fn event(kind: u8, value: u32) {
 
 fn event_byte() -> u8 {
     loop {
-        if let Some(b) = board::read_byte(EVENTS) {
+        // The bridge's bytes carry no line errors (QEMU has no wire).
+        if let Some((b, _)) = board::receive(EVENTS) {
             return b;
         }
     }
