@@ -80,8 +80,17 @@ build_mil_driver() {
   gcc -O2 -Wall -Wextra -o target/mil tools/simavr/mil.c \
     -I/usr/include/simavr -lsimavr -lelf
   # The cycle counter, for the chip-against-host check of the synthetic image.
+  build_simavr_tool cycles
+}
+
+# A simavr tool, tools/simavr/NAME.c → target/simavr/NAME, built unless newer than its
+# sources (scripts/cycles: cycles, profile).
+build_simavr_tool() {
   mkdir -p target/simavr
-  gcc -O2 -o target/simavr/cycles tools/simavr/cycles.c -I/usr/include/simavr -lsimavr -lelf
+  if [ ! "target/simavr/$1" -nt "tools/simavr/$1.c" ] ||
+    [ ! "target/simavr/$1" -nt tools/simavr/atmega128.h ]; then
+    gcc -O2 "tools/simavr/$1.c" -I/usr/include/simavr -lsimavr -lelf -o "target/simavr/$1"
+  fi
 }
 
 # The firmware images for both board classes (docs/firmware.md): ATmega128, and the STM32F103
