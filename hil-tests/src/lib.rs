@@ -25,6 +25,23 @@ pub fn required(path: PathBuf, what: &str) -> Option<PathBuf> {
     None
 }
 
+/// Whether all of `tools` are on PATH; otherwise a skip (or, under `BRAIL_MCU_REQUIRED`, a
+/// failure), naming the missing ones.
+pub fn required_tools(tools: &[&str]) -> bool {
+    let on_path = |tool: &str| {
+        std::env::var_os("PATH")
+            .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(tool).is_file()))
+    };
+    let missing: Vec<&str> = tools.iter().copied().filter(|t| !on_path(t)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    let msg = format!("{missing:?} not found: run ./scripts/test (it installs them)");
+    assert!(std::env::var_os("BRAIL_MCU_REQUIRED").is_none(), "{msg}");
+    eprintln!("SKIPPED: {msg}");
+    false
+}
+
 /// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
 /// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
 pub fn stack_margin(stdout: &str) -> Option<i64> {

@@ -7,30 +7,12 @@
 //! `./scripts/test` installs avr-gcc, avr-libc and simavr and sets `BRAIL_MCU_REQUIRED=1`:
 //! then a missing tool fails the test. A plain `cargo test` without them skips, saying so.
 
-use brail_hil_tests::workspace_root as root;
+use brail_hil_tests::{required_tools, workspace_root as root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Pairs per class and routine: 8 classes × 3 routines, ≈ 30 s of emulated time.
 const PAIRS_PER_CLASS: u32 = 20_000;
-
-fn tools_present() -> bool {
-    let on_path = |tool: &str| {
-        std::env::var_os("PATH")
-            .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(tool).is_file()))
-    };
-    let missing: Vec<&str> = ["avr-gcc", "avr-objcopy", "simavr"]
-        .into_iter()
-        .filter(|t| !on_path(t))
-        .collect();
-    if missing.is_empty() {
-        return true;
-    }
-    let msg = format!("{missing:?} not found: run ./scripts/test (it installs them)");
-    assert!(std::env::var_os("BRAIL_MCU_REQUIRED").is_none(), "{msg}");
-    eprintln!("SKIPPED: {msg}");
-    false
-}
 
 fn run(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
@@ -86,7 +68,7 @@ fn classes(report: &str) -> Vec<(String, u32, u32)> {
 
 #[test]
 fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
-    if !tools_present() {
+    if !required_tools(&["avr-gcc", "avr-objcopy", "simavr"]) {
         return;
     }
     let dir = root().join("target/avr-float-check");

@@ -17,7 +17,7 @@
 
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
-use brail_hil_tests::{required, stack_margin, workspace_root as root};
+use brail_hil_tests::{required, required_tools, stack_margin, workspace_root as root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -499,9 +499,9 @@ fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
 /// code, the loop and the firmware on QEMU's stm32vldiscovery, in lockstep with the robot.
 #[test]
 fn stm32f103_image_jumps_under_qemu_in_lockstep() {
-    let Some(_) = required(PathBuf::from("/usr/bin/qemu-system-arm"), "qemu-system-arm") else {
+    if !required_tools(&["qemu-system-arm"]) {
         return;
-    };
+    }
     let Some(elf) = required(
         root()
             .join("boards/stm32f103/target-qemu/thumbv7m-none-eabi/release/brail-board-stm32f103"),
