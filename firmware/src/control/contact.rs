@@ -43,6 +43,20 @@ pub fn toe_reaction(
     ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b).at(a_b)
 }
 
+/// [`toe_reaction`] from the point form the contact limit tries first (the tests compare
+/// the two).
+#[cfg(test)]
+pub(super) fn toe_reaction_at_point(
+    model: &Model<f32>,
+    dynamics: &PhaseDynamics<f32>,
+    cfg: &Configuration<f32>,
+    theta_dot: &Vec4<f32>,
+    a_b: &[f32; 3],
+    heel_held: bool,
+) -> [f32; 2] {
+    ReactionTerms::new(model, dynamics, cfg, theta_dot).at(heel_held, a_b)
+}
+
 /// F = f + G a_b.
 #[derive(Clone, Copy, Debug)]
 struct Affine {
@@ -59,6 +73,78 @@ impl Affine {
             }
             v
         })
+    }
+}
+
+/// The terms of one state that the toe reaction at any a_b is made from: the CM's
+/// acceleration a_CM = J̇ θ̇ + J θ̈ (`cm_acceleration_affine`), the held heel's
+/// τ1 = b_1 + M_1b a_b, M_11 and d1 cos θ1 (the heel force's lever).
+#[derive(Clone, Copy, Debug)]
+struct ReactionTerms {
+    v: [f32; 2],
+    jac: [Vec4<f32>; 2],
+    tau1: (f32, [f32; 3]),
+    m11: f32,
+    lever: f32,
+    mass: f32,
+    gravity: f32,
+}
+
+impl ReactionTerms {
+    fn new(
+        model: &Model<f32>,
+        dynamics: &PhaseDynamics<f32>,
+        cfg: &Configuration<f32>,
+        theta_dot: &Vec4<f32>,
+    ) -> Self {
+        let (v, jac) = model.cm_acceleration_affine(cfg, theta_dot);
+        let row = &dynamics.mass[0];
+        ReactionTerms {
+            v,
+            jac,
+            tau1: (dynamics.bias[0], [row[1], row[2], row[3]]),
+            m11: row[0],
+            lever: model.params.links[0].length * cfg.cos_q[0],
+            mass: model.mass,
+            gravity: model.params.gravity,
+        }
+    }
+
+    /// The heel force per unit τ1, 1/(d1 cos θ1) (0 past vertical).
+    fn per_tau1(&self) -> f32 {
+        if self.lever > 0.0 {
+            1.0 / self.lever
+        } else {
+            0.0
+        }
+    }
+
+    /// The toe reaction at one a_b, from its definition: θ̈1 = 0 and the heel force
+    /// τ1/(d1 cos θ1) while the held heel pushes, else θ̈1 = −τ1/M_11 and no heel force;
+    /// F = m (a_CM + g ŷ) − F_heel ŷ. [`ToeReaction::at`]'s value up to rounding, without
+    /// the affine forms (the contact limit's usual case needs this one point only).
+    fn at(&self, heel_held: bool, a_b: &[f32; 3]) -> [f32; 2] {
+        let tau1 = held_torque(&self.tau1, a_b);
+        let (theta1_ddot, heel) = if heel_held && tau1 > 0.0 {
+            let heel = if self.lever > 0.0 {
+                tau1 / self.lever
+            } else {
+                0.0
+            };
+            (0.0, heel)
+        } else {
+            (-tau1 / self.m11, 0.0)
+        };
+        let a: [f32; 2] = core::array::from_fn(|r| {
+            let jac = &self.jac[r];
+            let mut a = self.v[r] + jac[0] * theta1_ddot;
+            for j in 0..3 {
+                a += jac[j + 1] * a_b[j];
+            }
+            a
+        });
+        let m = self.mass;
+        [m * a[0], m * (a[1] + self.gravity) - heel]
     }
 }
 
@@ -88,15 +174,15 @@ impl ToeReaction {
         heel_held: bool,
         segment_end: &[f32; 3],
     ) -> Self {
-        let (v, jac) = model.cm_acceleration_affine(cfg, theta_dot);
-        let m = model.mass;
-        let row = &dynamics.mass[0];
-        let b1 = dynamics.bias[0];
-        let m_1b = [row[1], row[2], row[3]];
-        let d1 = model.params.links[0].length;
-        let c1 = cfg.cos_q[0];
-        let per_tau1 = if c1 > 0.0 { 1.0 / (d1 * c1) } else { 0.0 };
-        let lift = [m * v[0], m * (v[1] + model.params.gravity)];
+        let terms = ReactionTerms::new(model, dynamics, cfg, theta_dot);
+        Self::of_terms(&terms, heel_held, segment_end)
+    }
+
+    fn of_terms(terms: &ReactionTerms, heel_held: bool, segment_end: &[f32; 3]) -> Self {
+        let (v, jac, m) = (&terms.v, &terms.jac, terms.mass);
+        let (b1, m_1b) = terms.tau1;
+        let per_tau1 = terms.per_tau1();
+        let lift = [m * v[0], m * (v[1] + terms.gravity)];
         let pushing = Affine {
             f: [lift[0], lift[1] - b1 * per_tau1],
             g: [
@@ -104,10 +190,10 @@ impl ToeReaction {
                 core::array::from_fn(|j| m * jac[1][j + 1] - m_1b[j] * per_tau1),
             ],
         };
-        let tau1 = (b1, m_1b);
+        let tau1 = terms.tau1;
         let pushes = |a_b: &[f32; 3]| heel_held && held_torque(&tau1, a_b) > 0.0;
         let free = (!pushes(&[0.0; 3]) || !pushes(segment_end)).then(|| {
-            let inv_m11 = 1.0 / row[0];
+            let inv_m11 = 1.0 / terms.m11;
             Affine {
                 f: core::array::from_fn(|r| lift[r] - m * jac[r][0] * b1 * inv_m11),
                 g: core::array::from_fn(|r| {
@@ -164,9 +250,7 @@ pub fn limit_for_contact(
     heel_held: bool,
     limits: &ContactLimits,
 ) -> ([f32; 3], f32) {
-    let reaction = ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b);
-    let f0 = reaction.at(&[0.0; 3]);
-    let f1 = reaction.at(a_b);
+    let terms = ReactionTerms::new(model, dynamics, cfg, theta_dot);
     let weight = model.mass * model.params.gravity;
     let f_min = limits.min_normal_fraction * weight;
     let mu = limits.friction;
@@ -174,8 +258,18 @@ pub fn limit_for_contact(
     // pass at the found α covers it.
     let constraints =
         |f: [f32; 2]| -> [f32; 3] { [f[1] - f_min, mu * f[1] - f[0], mu * f[1] + f[0]] };
-    let c0 = constraints(f0);
-    let c1 = constraints(f1);
+    // α = 1 whenever the command itself meets the limits (`largest_alpha`): told from the
+    // reaction at a_b alone, the affine forms are made only for a command to scale back
+    // (standing and most of the takeoff need none: ~6 k cycles a period on the ATmega128).
+    if constraints(terms.at(heel_held, a_b))
+        .iter()
+        .all(|c| *c >= 0.0)
+    {
+        return (*a_b, 1.0);
+    }
+    let reaction = ToeReaction::of_terms(&terms, heel_held, a_b);
+    let c0 = constraints(reaction.at(&[0.0; 3]));
+    let c1 = constraints(reaction.at(a_b));
     let mut alpha = 1.0f32;
     for k in 0..3 {
         let a = largest_alpha(c0[k], c1[k]);

@@ -10,6 +10,8 @@
 mod contact;
 mod discrete;
 
+#[cfg(test)]
+use contact::toe_reaction_at_point;
 pub use contact::{limit_for_contact, toe_reaction, ContactLimits};
 pub use discrete::{pole_matched_gains, sampled_poles, GainMapping};
 
@@ -140,10 +142,16 @@ impl<S: Scalar> PhaseDynamics<S> {
         for j in 0..3 {
             tau1 += self.mass[0][j + 1] * a_b[j];
         }
-        if !(tau1 > S::ZERO) {
-            tau1 = S::ZERO;
+        if tau1 > S::ZERO {
+            // The passive row with this τ1 gives θ̈1 = 0 (up to rounding): taken as exactly 0,
+            // without its divide (~480 cycles on the ATmega128) and its products.
+            let out = LawOutput {
+                torques: active_torques(&self.mass, &self.bias, S::ZERO, a_b),
+                theta1_ddot: S::ZERO,
+            };
+            return (out, tau1);
         }
-        (self.law(tau1, a_b), tau1)
+        (self.law(S::ZERO, a_b), S::ZERO)
     }
 
     /// The shape acceleration θ̈_b that joint torques `u` give (forward dynamics), and the
@@ -215,18 +223,31 @@ fn solve_passive_row<S: Scalar>(
         rhs -= mass[0][j + 1] * a_b[j];
     }
     let theta1_ddot = rhs / mass[0][0];
-    let torques = core::array::from_fn(|r| {
+    LawOutput {
+        torques: active_torques(mass, bias, theta1_ddot, a_b),
+        theta1_ddot,
+    }
+}
+
+/// The active rows: u = M_b1 θ̈1 + M_bb a_b + b_b (the M_b1 θ̈1 products skipped for θ̈1 = 0,
+/// the sums otherwise in the same order).
+fn active_torques<S: Scalar>(
+    mass: &Mat4<S>,
+    bias: &Vec4<S>,
+    theta1_ddot: S,
+    a_b: &[S; 3],
+) -> [S; 3] {
+    core::array::from_fn(|r| {
         let row = &mass[r + 1];
-        let mut u = row[0] * theta1_ddot + bias[r + 1];
+        let mut u = bias[r + 1];
+        if theta1_ddot != S::ZERO {
+            u = row[0] * theta1_ddot + u;
+        }
         for j in 0..3 {
             u += row[j + 1] * a_b[j];
         }
         u
-    });
-    LawOutput {
-        torques,
-        theta1_ddot,
-    }
+    })
 }
 
 #[cfg(test)]

@@ -293,17 +293,22 @@ fn the_affine_toe_reaction_equals_the_direct_one() {
         let d = PhaseDynamics::new(&model, Support::Stance, &cfg, &theta_dot);
         for held in [true, false] {
             let want = toe_reaction_direct(&model, &d, &cfg, &theta_dot, &a_b, held);
-            let got = toe_reaction(&model, &d, &cfg, &theta_dot, &a_b, held);
-            for r in 0..2 {
-                // Relative to the larger of the reaction and the weight (a reaction near 0
-                // is a sum of terms of the weight's size).
-                let scale = want[r].abs().max(weight);
-                worst = worst.max((got[r] - want[r]).abs() / scale);
+            let affine = toe_reaction(&model, &d, &cfg, &theta_dot, &a_b, held);
+            let point = toe_reaction_at_point(&model, &d, &cfg, &theta_dot, &a_b, held);
+            for got in [affine, point] {
+                for r in 0..2 {
+                    // Relative to the larger of the reaction and the weight (a reaction near 0
+                    // is a sum of terms of the weight's size).
+                    let scale = want[r].abs().max(weight);
+                    worst = worst.max((got[r] - want[r]).abs() / scale);
+                }
             }
             cases += 1;
         }
     }
-    std::eprintln!("affine toe reaction: worst relative difference {worst:e} over {cases} cases");
+    std::eprintln!(
+        "affine and point toe reaction: worst relative difference {worst:e} over {cases} cases"
+    );
     assert_eq!(cases, 800);
     assert!(worst < 1e-5, "worst relative difference {worst:e}");
 }
