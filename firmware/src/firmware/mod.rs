@@ -15,7 +15,8 @@ use crate::control::{self, ContactLimits, GainMapping, PhaseDynamics, Support};
 use crate::gait::{Gains, Gait, GaitPhase, Reference};
 use crate::io::{ActuatorCommand, PeriodInput, PeriodOutput, ServoInterface, TorqueRequest};
 use crate::joints::{
-    self, servo_ids, Actuation, Sensing, SensingConfig, ServoCalibration, JOINT_COUNT, SERVO_COUNT,
+    self, servo_ids, Actuation, Sensing, SensingConfig, ServoCalibration, ServoSupply, JOINT_COUNT,
+    SERVO_COUNT,
 };
 use crate::model::{Configuration, LandingConstants, Model, Params};
 use crate::observer::{
@@ -487,8 +488,7 @@ impl Firmware {
 
         // 5. Law (20) and the torque limit.
         let phase = self.supervisor.phase;
-        let volts = s.volts;
-        let limits = self.joint_limits(&volts);
+        let limits = self.joint_limits(self.sensing.supply());
         let law = if phase.torque_on() {
             self.law(phase, input.time_us, &theta_b, &omega_b, &limits)
         } else {
@@ -522,9 +522,8 @@ impl Firmware {
                 law.commanded,
                 joints::wheel_commands(
                     &self.config.calibration,
-                    &self.config.actuation,
                     &law.commanded,
-                    &volts,
+                    self.sensing.supply(),
                 ),
             )
         } else {
@@ -543,9 +542,9 @@ impl Firmware {
 
         // 7. Telemetry.
         let mut low_volts = f32::INFINITY;
-        for v in volts {
-            if v < low_volts {
-                low_volts = v;
+        for s in self.sensing.supply() {
+            if s.volts < low_volts {
+                low_volts = s.volts;
             }
         }
         let telemetry = TelemetryRecord {
@@ -668,8 +667,9 @@ impl Firmware {
         });
     }
 
-    /// Joint torque limits at the servos' voltages.
-    fn joint_limits(&self, volts: &[f32; SERVO_COUNT]) -> [f32; JOINT_COUNT] {
+    /// Joint torque limits at the servos' supplies: the joint's servo count times the lowest
+    /// stall torque among them (the stall torque grows with the voltage), at most the limit.
+    fn joint_limits(&self, supply: &[ServoSupply; SERVO_COUNT]) -> [f32; JOINT_COUNT] {
         let table = &self.config.calibration;
         core::array::from_fn(|j| {
             let mut count = 0u8;
@@ -677,13 +677,13 @@ impl Firmware {
             for i in 0..SERVO_COUNT {
                 if table[i].joint.index() == j {
                     count = count.saturating_add(1);
-                    if volts[i] < low {
-                        low = volts[i];
+                    if supply[i].stall < low {
+                        low = supply[i].stall;
                     }
                 }
             }
             let a = &self.config.actuation;
-            let avail = count as f32 * a.stall.at(low);
+            let avail = count as f32 * low;
             if avail < a.joint_torque_limit {
                 avail
             } else {

@@ -43,6 +43,32 @@ impl StallTorque {
     }
 }
 
+/// One servo's supply as the period's torque terms use it, made when its voltage reading
+/// changes rather than each period: the stall torque (sensing's load torque, the joint
+/// limits) and its inverse for the wheel commands (a multiply there instead of a divide,
+/// ~480 cycles on the ATmega128).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoSupply {
+    /// Present Voltage (last reported, else the nominal), V.
+    pub volts: f32,
+    /// Stall torque at `volts`, N·m ([`StallTorque::at`]).
+    pub stall: f32,
+    /// Moving Speed fraction per N·m of joint torque, 0.5 / stall (each servo gives half its
+    /// joint's torque); NaN without a stall torque, which encodes as stop.
+    pub fraction_per_nm: f32,
+}
+
+impl ServoSupply {
+    pub fn new(stall: &StallTorque, volts: f32) -> Self {
+        let torque = stall.at(volts);
+        ServoSupply {
+            volts,
+            stall: torque,
+            fraction_per_nm: if torque > 0.0 { 0.5 / torque } else { f32::NAN },
+        }
+    }
+}
+
 /// Actuation settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -99,35 +125,29 @@ impl Actuation {
 
 /// Moving Speed values for joint torques `tau` (N·m, already saturated): half of each joint's
 /// torque per servo (Section VI-B: "the actuator inputs are half of the joint torques"),
-/// turned into the servo's frame by its sign and divided by the stall torque at that servo's
-/// voltage `volts[i]` (V), then encoded by `units::fraction_to_wheel_command` (1/1023 steps,
-/// saturated at ±1023, NaN → 0). A voltage of 0 (unknown and no nominal) gives stop.
+/// turned into the servo's frame by its sign and scaled by the inverse stall torque at that
+/// servo's voltage ([`ServoSupply::fraction_per_nm`]), then encoded by
+/// `units::fraction_to_wheel_command` (1/1023 steps, saturated at ±1023, NaN → 0). No stall
+/// torque (a voltage of 0: unknown and no nominal) gives stop.
 pub fn wheel_commands(
     table: &[ServoCalibration; SERVO_COUNT],
-    actuation: &Actuation,
     tau: &[f32; JOINT_COUNT],
-    volts: &[f32; SERVO_COUNT],
+    supply: &[ServoSupply; SERVO_COUNT],
 ) -> [u16; SERVO_COUNT] {
-    // The command in the joint's frame, per joint and voltage: a joint's two servos usually
-    // report the same voltage and share the divide (~480 cycles on the ATmega128) and the
-    // rounding to 1/1023; the rounding is symmetric, so the sign flip into a servo's frame on
-    // the integer is bit for bit the per-servo rounding.
-    let mut joint_command: [Option<(f32, i16)>; JOINT_COUNT] = [None; JOINT_COUNT];
+    // The command in the joint's frame, per joint and supply: a joint's two servos usually
+    // report the same voltage and share the product and the rounding to 1/1023; the rounding
+    // is symmetric, so the sign flip into a servo's frame on the integer is bit for bit the
+    // per-servo rounding.
+    let mut joint_command: [Option<(u32, i16)>; JOINT_COUNT] = [None; JOINT_COUNT];
     core::array::from_fn(|i| {
         let cal = &table[i];
         let j = cal.joint.index();
+        let per_nm = supply[i].fraction_per_nm;
         let command = match joint_command[j] {
-            Some((v, c)) if v.to_bits() == volts[i].to_bits() => c,
+            Some((k, c)) if k == per_nm.to_bits() => c,
             _ => {
-                let stall = actuation.stall.at(volts[i]);
-                // No stall torque (an unknown voltage): NaN, which encodes as stop.
-                let f = if stall > 0.0 {
-                    0.5 * tau[j] / stall
-                } else {
-                    f32::NAN
-                };
-                let c = units::fraction_to_signed(f);
-                joint_command[j] = Some((volts[i], c));
+                let c = units::fraction_to_signed(tau[j] * per_nm);
+                joint_command[j] = Some((per_nm.to_bits(), c));
                 c
             }
         };

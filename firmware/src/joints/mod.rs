@@ -10,7 +10,7 @@
 mod actuation;
 mod sensing;
 
-pub use actuation::{wheel_commands, Actuation, StallTorque};
+pub use actuation::{wheel_commands, Actuation, ServoSupply, StallTorque};
 pub use sensing::{
     refine_rate, to_period_start, JointSample, RateSource, Sensing, SensingConfig, SensingResult,
     SensingWarnings, SAMPLE_TIME_US,

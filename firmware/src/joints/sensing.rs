@@ -10,7 +10,7 @@
 //! it applied, kept at or above the saturation speed in the register's direction (a saturated
 //! register is still a bound).
 
-use super::{ServoCalibration, StallTorque, JOINT_COUNT, SERVO_COUNT};
+use super::{ServoCalibration, ServoSupply, StallTorque, JOINT_COUNT, SERVO_COUNT};
 use crate::io::{ServoFeedback, ServoReadings};
 use brail_protocol::units;
 
@@ -168,8 +168,6 @@ pub struct SensingResult {
     pub missing: u8,
     /// Some joint's legs disagreed beyond the fault threshold for long enough.
     pub leg_fault: bool,
-    /// Latest supply voltage per servo (last reported, else the nominal), V.
-    pub volts: [f32; SERVO_COUNT],
     /// A reported voltage was outside the allowed range.
     pub voltage_fault: bool,
 }
@@ -191,8 +189,10 @@ pub struct Sensing {
     prev: Option<Previous>,
     silent: [u8; SERVO_COUNT],
     leg_gap_periods: [u8; JOINT_COUNT],
-    volts: [f32; SERVO_COUNT],
-    /// The Present Voltage readings `volts` were converted from (None: the nominal).
+    supply: [ServoSupply; SERVO_COUNT],
+    /// The stall torque `supply` was made with (None: not yet, at the first update).
+    supply_stall: Option<StallTorque>,
+    /// The Present Voltage readings `supply` was made from (None: the nominal).
     volts_register: [Option<u8>; SERVO_COUNT],
     /// Rates to use for saturated registers at the first sample (a seeded start).
     first_rate_hint: Option<[f32; JOINT_COUNT]>,
@@ -344,7 +344,8 @@ impl Sensing {
             prev: None,
             silent: [0; SERVO_COUNT],
             leg_gap_periods: [0; JOINT_COUNT],
-            volts: [nominal_voltage; SERVO_COUNT],
+            supply: [ServoSupply::new(&StallTorque::PAPER, nominal_voltage); SERVO_COUNT],
+            supply_stall: None,
             volts_register: [None; SERVO_COUNT],
             first_rate_hint: None,
         }
@@ -364,6 +365,14 @@ impl Sensing {
         }
     }
 
+    /// Each servo's supply after the latest update: its voltage (last reported, else the
+    /// nominal) and the stall torque there. Read from here rather than returned with each
+    /// update: the period's result stays alive across the observer's step, on the
+    /// ATmega128's deepest stack path.
+    pub fn supply(&self) -> &[ServoSupply; SERVO_COUNT] {
+        &self.supply
+    }
+
     /// Forgets the previous sample (after the torque was off, say).
     pub fn reset_history(&mut self) {
         self.prev = None;
@@ -380,6 +389,13 @@ impl Sensing {
         dt: f32,
         accel: &[f32; JOINT_COUNT],
     ) -> SensingResult {
+        // The supplies are remade only when the stall torque's setting is not theirs.
+        if self.supply_stall != Some(*stall) {
+            for s in &mut self.supply {
+                *s = ServoSupply::new(stall, s.volts);
+            }
+            self.supply_stall = Some(*stall);
+        }
         let cfg = &self.config;
         let mut warnings = 0u16;
         let mut missing = 0u8;
@@ -393,7 +409,7 @@ impl Sensing {
                     if v < cfg.voltage_min || v > cfg.voltage_max {
                         voltage_fault = true;
                     } else {
-                        self.volts[i] = v;
+                        self.supply[i] = ServoSupply::new(stall, v);
                         self.volts_register[i] = Some(raw);
                     }
                 }
@@ -441,7 +457,7 @@ impl Sensing {
                     continue;
                 }
                 if let Some(fb) = &readings.feedback[i] {
-                    sums.add(cal, fb, stall.at(self.volts[i]), cfg, i);
+                    sums.add(cal, fb, self.supply[i].stall, cfg, i);
                 }
             }
             let (n, saturated) = (sums.n, sums.saturated);
@@ -521,7 +537,6 @@ impl Sensing {
             warnings: SensingWarnings(warnings),
             missing,
             leg_fault,
-            volts: self.volts,
             voltage_fault,
         }
     }

@@ -234,12 +234,17 @@ fn load_registers_give_the_joint_torque_with_the_mirror_signs() {
     assert!((out.sample.torque[1] - 4.0).abs() < 2.0 * stall / 1023.0);
 }
 
+/// The supplies of servos at `volts` with the actuation's stall torque.
+fn supplies(a: &Actuation, volts: [f32; 6]) -> [ServoSupply; 6] {
+    volts.map(|v| ServoSupply::new(&a.stall, v))
+}
+
 #[test]
 fn wheel_commands_split_the_torque_and_compensate_the_voltage() {
     let a = Actuation::default();
     let tau = [2.0, -4.0, 0.5];
-    let at18 = wheel_commands(&CALIBRATION, &a, &tau, &[18.0; 6]);
-    let at15 = wheel_commands(&CALIBRATION, &a, &tau, &[15.0; 6]);
+    let at18 = wheel_commands(&CALIBRATION, &tau, &supplies(&a, [18.0; 6]));
+    let at15 = wheel_commands(&CALIBRATION, &tau, &supplies(&a, [15.0; 6]));
     for i in 0..6 {
         let cal = &CALIBRATION[i];
         let want = 0.5 * tau[cal.joint.index()];
@@ -260,7 +265,7 @@ fn wheel_commands_split_the_torque_and_compensate_the_voltage() {
     assert_ne!(at18[0] & 0x400, at18[1] & 0x400);
     // Each servo is compensated for its own voltage, also when a joint's two differ.
     let mixed = [18.0, 15.0, 15.0, 18.0, 18.0, 0.0];
-    let w = wheel_commands(&CALIBRATION, &a, &tau, &mixed);
+    let w = wheel_commands(&CALIBRATION, &tau, &supplies(&a, mixed));
     for i in 0..6 {
         let want = if mixed[i] == 18.0 {
             at18[i]
@@ -282,11 +287,11 @@ fn torques_beyond_the_stall_saturate_and_the_joint_limit_follows_the_voltage() {
     assert_eq!(a.saturate(20.0, 12.8), 12.8);
     assert_eq!(a.saturate(-20.0, 12.8), -12.8);
     assert_eq!(a.saturate(f32::NAN, 12.8), 0.0);
-    let w = wheel_commands(&CALIBRATION, &a, &[40.0, 0.0, 0.0], &[18.0; 6]);
+    let w = wheel_commands(&CALIBRATION, &[40.0, 0.0, 0.0], &supplies(&a, [18.0; 6]));
     assert_eq!(w[0] & 0x3FF, 1023);
     assert_eq!(w[1] & 0x3FF, 1023);
     // No voltage known and none nominal: stop.
-    let w = wheel_commands(&CALIBRATION, &a, &[1.0, 1.0, 1.0], &[0.0; 6]);
+    let w = wheel_commands(&CALIBRATION, &[1.0, 1.0, 1.0], &supplies(&a, [0.0; 6]));
     assert_eq!(w, [0; 6]);
 }
 
@@ -438,7 +443,7 @@ fn voltage_readings_are_kept_in_range_and_a_fault_outside_it() {
     let mut volts_at = |raw: u8| {
         r.voltage[2] = Some(raw);
         let out = s.update(&CALIBRATION, &stall, &r, 0.01, &[0.0; 3]);
-        (out.voltage_fault, out.volts[2])
+        (out.voltage_fault, s.supply()[2].volts)
     };
     assert_eq!(volts_at(250), (true, 18.0)); // 25.0 V > 21 V
     assert_eq!(volts_at(250), (true, 18.0));
@@ -447,4 +452,23 @@ fn voltage_readings_are_kept_in_range_and_a_fault_outside_it() {
     assert_eq!(volts_at(90), (true, 16.0)); // 9.0 V < 10 V: the last good value stays
     assert_eq!(volts_at(160), (false, 16.0));
     assert_eq!(volts_at(175), (false, 17.5));
+}
+
+/// The supplies are made once per voltage reading, and again when the stall torque's setting
+/// changes: a changed `StallTorque` must not leave the old stall torques in use.
+#[test]
+fn the_supplies_follow_the_voltage_and_the_stall_setting() {
+    let mut s = Sensing::new(SensingConfig::default(), 18.0);
+    let mut r = readings_for([2.4, -1.6, 1.2], [0.0; 3]);
+    r.voltage[4] = Some(150);
+    let paper = StallTorque::PAPER;
+    s.update(&CALIBRATION, &paper, &r, 0.01, &[0.0; 3]);
+    assert_eq!(s.supply()[4], ServoSupply::new(&paper, 15.0));
+    assert_eq!(s.supply()[0], ServoSupply::new(&paper, 18.0));
+    let weaker = StallTorque { per_volt: 0.25 };
+    s.update(&CALIBRATION, &weaker, &r, 0.01, &[0.0; 3]);
+    assert_eq!(s.supply()[4], ServoSupply::new(&weaker, 15.0));
+    assert_eq!(s.supply()[0], ServoSupply::new(&weaker, 18.0));
+    assert!((s.supply()[4].stall - 3.75).abs() < 1e-6);
+    assert!((s.supply()[4].fraction_per_nm - 0.5 / 3.75).abs() < 1e-6);
 }

@@ -156,6 +156,12 @@ impl<S: Scalar> Model<S> {
         )
     }
 
+    /// Row 1 of M_f alone, `first_mass_rows(cfg).1` bit for bit (the heel contact needs only
+    /// it).
+    pub fn flight_first_row(&self, cfg: &Configuration<S>) -> Vec4<S> {
+        Self::first_row(&self.a_flight, &Self::pair_cos(cfg))
+    }
+
     /// Row 1 of Tᵀ D T for D_jk = A_jk cos(q_j − q_k): row j of D, suffix-summed over k, is
     /// added into the column sums from j = 3 down, the same additions as `congruence_t`,
     /// without a copy of D or of its rows on the stack (the observer's deepest path).

@@ -935,8 +935,13 @@ impl Observer {
         at: f32,
         event: ObserverEvent,
     ) -> ObserverEvent {
-        let (tb_c, _) = before_contact(input).at(at);
-        let post = ShapePath::after_impact(input.h, at, tb_c, input.theta1, input.omega1);
+        let post = ShapePath::after_impact(
+            input.h,
+            at,
+            contact_shape(input, at),
+            input.theta1,
+            input.omega1,
+        );
         match self.mode {
             ContactMode::HeelContact => match self.heel_interval(model, &post, at, 1.0) {
                 ObserverEvent::None => event,
@@ -960,36 +965,44 @@ impl Observer {
         s_a: f32,
         s_b: f32,
     ) -> ObserverEvent {
-        let mg = model.mass * model.params.gravity;
-        let m = model.mass;
-        let f = |s: f32, th1: f32, p1: f32| -> (f32, f32) {
-            let (tb, wb) = path.at(s);
-            heel_derivative(model, th1, &tb, &wb, p1, m, mg)
-        };
-        let (theta1_a, p_a) = (self.theta1, self.momentum);
-        let (theta1_b, p_b) = rk4(f, s_a, s_b, path.h, theta1_a, p_a);
-        let vx = self.cm_velocity[0];
-        if theta1_b < 0.0 {
-            self.theta1 = theta1_b;
-            self.momentum = p_b;
-            self.cm[0] += vx * (s_b - s_a) * path.h;
-            let (tb, wb) = path.at(s_b);
-            let (_, lv, _) = heel_terms(model, theta1_b, &tb, &wb, p_b);
-            self.cm_velocity[1] = -lv;
-            self.cm[1] = heel_cm_height(model, theta1_b, &tb);
-            return ObserverEvent::None;
+        let (theta1_b, p_b) = heel_rk4(model, path, s_a, s_b, self.theta1, self.momentum);
+        if theta1_b >= 0.0 {
+            return self.toe_strike_on_heel(model, path, s_a, s_b, theta1_b);
         }
-        // The toe strikes where θ1 crosses 0.
+        self.theta1 = theta1_b;
+        self.momentum = p_b;
+        self.cm[0] += self.cm_velocity[0] * (s_b - s_a) * path.h;
+        let (tb, wb) = path.at(s_b);
+        let (_, lv, _) = heel_terms(model, theta1_b, &tb, &wb, p_b);
+        self.cm_velocity[1] = -lv;
+        self.cm[1] = heel_cm_height(model, theta1_b, &tb);
+        ObserverEvent::None
+    }
+
+    /// The toe strikes inside a heel-contact interval [s_a, s_b] whose end has θ1 = `theta1_b`
+    /// ≥ 0: located where θ1 crosses 0 (linearly between the ends), the impact applied there
+    /// and the rest integrated in stance. Out of line: its stages and the stance interval
+    /// stay out of [`Self::heel_interval`]'s frame, on the deepest stack path (its RK4).
+    #[inline(never)]
+    fn toe_strike_on_heel(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        s_a: f32,
+        s_b: f32,
+        theta1_b: f32,
+    ) -> ObserverEvent {
+        let (theta1_a, p_a) = (self.theta1, self.momentum);
         let frac = if theta1_b - theta1_a > 0.0 {
             -theta1_a / (theta1_b - theta1_a)
         } else {
             1.0
         };
         let s_t = s_a + frac * (s_b - s_a);
-        let (theta1_t, p_t) = rk4(f, s_a, s_t, path.h, theta1_a, p_a);
+        let (theta1_t, p_t) = heel_rk4(model, path, s_a, s_t, theta1_a, p_a);
         let (tb, wb) = path.at(s_t);
         let (theta1_dot, lv, _) = heel_terms(model, theta1_t, &tb, &wb, p_t);
-        let v = [vx, -lv];
+        let v = [self.cm_velocity[0], -lv];
         self.theta1 = if theta1_t > 0.0 { theta1_t } else { 0.0 };
         let sigma = toe_impact(model, self.theta1, &tb, theta1_dot, &wb, v);
         let theta1_c = self.theta1;
@@ -1003,6 +1016,26 @@ impl Observer {
             heel_first: true,
         }
     }
+}
+
+/// The heel-contact dynamics ([`heel_derivative`]) over [s_a, s_b] of `path`, one RK4 step
+/// from (θ1, p1). Out of line: its stages stay out of the callers' frames.
+#[inline(never)]
+fn heel_rk4(
+    model: &Model<f32>,
+    path: &ShapePath,
+    s_a: f32,
+    s_b: f32,
+    theta1: f32,
+    p1: f32,
+) -> (f32, f32) {
+    let mg = model.mass * model.params.gravity;
+    let m = model.mass;
+    let f = |s: f32, th1: f32, p: f32| -> (f32, f32) {
+        let (tb, wb) = path.at(s);
+        heel_derivative(model, th1, &tb, &wb, p, m, mg)
+    };
+    rk4(f, s_a, s_b, path.h, theta1, p1)
 }
 
 /// θ1 of the foot resting on the ankle spring: τ1 = m g x_CM = −K4 θ1, i.e. −m g x_CM0/K4
@@ -1088,11 +1121,9 @@ fn heel_terms(
     omega_b: &Shape,
     p1: f32,
 ) -> (f32, f32, f32) {
-    let (cfg, lever, _) = heel_geometry(model, theta1, theta_b);
-    let mf = model.first_mass_rows(&cfg).1;
-    let m = model.mass;
-    let mh: Vec4<f32> = core::array::from_fn(|c| mf[c] + m * lever[0] * lever[c]);
-    let theta1_dot = row_rate(&mh, p1, omega_b);
+    let g = heel_geometry(model, theta1, theta_b);
+    let theta1_dot = g.rate(model.mass, p1, omega_b);
+    let lever = &g.lever;
     let mut lv = lever[0] * theta1_dot;
     for j in 0..JOINT_COUNT {
         lv += lever[j + 1] * omega_b[j];
@@ -1100,12 +1131,27 @@ fn heel_terms(
     (theta1_dot, lv, lever[0])
 }
 
-/// The configuration, lever = ∂y_ankle/∂θ (CM held) and its derivative in θ1.
-fn heel_geometry(
-    model: &Model<f32>,
-    theta1: f32,
-    theta_b: &Shape,
-) -> (Configuration<f32>, Vec4<f32>, Vec4<f32>) {
+/// What the heel contact's dynamics take from a configuration: row 1 of M_f, the lever
+/// ∂y_ankle/∂θ (CM held) and its derivative in θ1.
+struct HeelGeometry {
+    mf: Vec4<f32>,
+    lever: Vec4<f32>,
+    dlever: Vec4<f32>,
+}
+
+impl HeelGeometry {
+    /// θ̇1 = (p1 − M_h,1b θ̇_b)/M_h,11 with M_h's row 1 = M_f's + m lever_1 lever.
+    fn rate(&self, m: f32, p1: f32, omega_b: &Shape) -> f32 {
+        let (mf, lever) = (&self.mf, &self.lever);
+        let mh: Vec4<f32> = core::array::from_fn(|c| mf[c] + m * lever[0] * lever[c]);
+        row_rate(&mh, p1, omega_b)
+    }
+}
+
+/// [`HeelGeometry`] at (θ1, θ_b). Out of line: its configuration stays in its own frame,
+/// not in the heel RK4's, which is on the ATmega128's deepest stack path (a heel strike).
+#[inline(never)]
+fn heel_geometry(model: &Model<f32>, theta1: f32, theta_b: &Shape) -> HeelGeometry {
     let cfg = Configuration::new(&[theta1, theta_b[0], theta_b[1], theta_b[2]]);
     let [jx, jy] = model.cm_jacobian(&cfg);
     let d1 = model.params.links[0].length;
@@ -1113,7 +1159,11 @@ fn heel_geometry(
     lever[0] += d1 * cfg.cos_q[0];
     let mut dlever = jx.map(|v| -v);
     dlever[0] -= d1 * cfg.sin_q[0];
-    (cfg, lever, dlever)
+    HeelGeometry {
+        mf: model.flight_first_row(&cfg),
+        lever,
+        dlever,
+    }
 }
 
 /// (θ̇1, ṗ1) with the ankle on the ground: ṗ1 = m (lever·θ̇)(∂lever/∂θ1·θ̇) + m g lever_1,
@@ -1127,28 +1177,33 @@ fn heel_derivative(
     m: f32,
     mg: f32,
 ) -> (f32, f32) {
-    let (cfg, lever, dlever) = heel_geometry(model, theta1, theta_b);
-    let mf = model.first_mass_rows(&cfg).1;
-    let mh: Vec4<f32> = core::array::from_fn(|c| mf[c] + m * lever[0] * lever[c]);
-    let theta1_dot = row_rate(&mh, p1, omega_b);
+    let g = heel_geometry(model, theta1, theta_b);
+    let theta1_dot = g.rate(m, p1, omega_b);
     let w = [theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
     let (mut lv, mut dlv) = (0.0, 0.0);
     for c in 0..4 {
-        lv += lever[c] * w[c];
-        dlv += dlever[c] * w[c];
+        lv += g.lever[c] * w[c];
+        dlv += g.dlever[c] * w[c];
     }
-    (theta1_dot, m * lv * dlv + mg * lever[0])
+    (theta1_dot, m * lv * dlv + mg * g.lever[0])
 }
 
-/// One classical RK4 step of (θ1, p) over [s_a, s_b] of a period of length h.
-/// The toe-pinned (θ1, σ) RK4 step over the stages (start, midpoint, end).
-#[inline(never)] // its closure's state stays out of the stance interval's frame
 /// A flight period's shape before its contact: the start sample extrapolated with the
 /// predicted acceleration.
 fn before_contact(input: &StepInput) -> ShapePath {
     ShapePath::extrapolated(input.h, input.theta0, input.omega0, input.accel)
 }
 
+/// θ_b at the contact `at` of a flight period ([`before_contact`]). Out of line: the path it
+/// is taken from stays out of [`Observer::after_contact`]'s frame, on the deepest stack path
+/// (a heel strike).
+#[inline(never)]
+fn contact_shape(input: &StepInput, at: f32) -> Shape {
+    before_contact(input).at(at).0
+}
+
+/// The toe-pinned (θ1, σ) RK4 step over the stages (start, midpoint, end).
+#[inline(never)] // its closure's state stays out of the stance interval's frame
 fn stance_rk4(
     model: &Model<f32>,
     stages: [&Stage; 3],
@@ -1166,6 +1221,7 @@ fn stance_rk4(
     rk4_staged(f, h, theta1, sigma)
 }
 
+/// One classical RK4 step of (θ1, p) over [s_a, s_b] of a period of length h.
 fn rk4<F: Fn(f32, f32, f32) -> (f32, f32)>(
     f: F,
     s_a: f32,
