@@ -145,9 +145,9 @@ impl<S: Scalar> Model<S> {
     }
 
     /// Row 1 of M_s and of M_f (eqs. (5), (12)): what the observer's internal dynamics need,
-    /// without the other rows. Row 1 of Tᵀ D T sums D over j ≥ 0 and k ≥ c; the sums run in
-    /// `congruence_t`'s order, so the rows equal `stance_mass_matrix(cfg)[0]` and
-    /// `flight_mass_matrix(cfg)[0]` exactly (the rotors only add to the shape rows).
+    /// without the other rows. They equal `stance_mass_matrix(cfg)[0]` and
+    /// `flight_mass_matrix(cfg)[0]` up to the order of the additions (the rotors only add to
+    /// the shape rows).
     pub fn first_mass_rows(&self, cfg: &Configuration<S>) -> (Vec4<S>, Vec4<S>) {
         let cos = Self::pair_cos(cfg);
         (
@@ -162,31 +162,21 @@ impl<S: Scalar> Model<S> {
         Self::first_row(&self.a_flight, &Self::pair_cos(cfg))
     }
 
-    /// Row 1 of Tᵀ D T for D_jk = A_jk cos(q_j − q_k): row j of D, suffix-summed over k, is
-    /// added into the column sums from j = 3 down, the same additions as `congruence_t`,
-    /// without a copy of D or of its rows on the stack (the observer's deepest path).
+    /// Row 1 of Tᵀ D T for D_jk = A_jk cos(q_j − q_k): T's first column is all ones, so it is
+    /// the suffix sums of D's column sums, Σ_{l ≥ k} Σ_j D_jl. Each off-diagonal product is
+    /// made once and added to both of its columns: 15 additions, where the full congruence's
+    /// order (row suffix sums, then the rows summed) takes 28 (~90 cycles each on the
+    /// ATmega128; the observer makes two rows per shape evaluation).
     fn first_row(a: &Mat4<S>, cos: &[S; 6]) -> Vec4<S> {
-        // D's six off-diagonal products, once for both triangles (the same values).
-        let mut d_pair = [S::ZERO; 6];
+        let mut col = [a[0][0], a[1][1], a[2][2], a[3][3]];
         for lo in 0..3 {
             for hi in (lo + 1)..4 {
-                d_pair[pair(lo, hi)] = a[lo][hi] * cos[pair(lo, hi)];
+                let d = a[lo][hi] * cos[pair(lo, hi)];
+                col[lo] += d;
+                col[hi] += d;
             }
         }
-        let mut row = [S::ZERO; 4];
-        for j in (0..4).rev() {
-            let mut s = S::ZERO;
-            for k in (0..4).rev() {
-                let d = if j == k {
-                    a[j][j]
-                } else {
-                    d_pair[pair(j.min(k), j.max(k))]
-                };
-                s = if k == 3 { d } else { d + s };
-                row[k] = if j == 3 { s } else { s + row[k] };
-            }
-        }
-        row
+        suffix_sums(&col)
     }
 
     /// M_f(θ_b), eq. (12).

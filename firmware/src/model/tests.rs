@@ -253,10 +253,25 @@ fn f32_model_agrees_with_f64() {
     }
 }
 
+/// `row` equals `full` up to the order of f32 additions: within 8 ulp of the row's largest
+/// entry (the sums have at most 16 terms, all of that size or smaller).
+fn rows_agree(row: &Vec4<f32>, full: &Vec4<f32>) -> Result<(), TestCaseError> {
+    let scale = full.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+    for k in 0..4 {
+        prop_assert!(
+            (row[k] - full[k]).abs() <= 8.0 * f32::EPSILON * scale,
+            "{:?} vs {:?}",
+            row,
+            full
+        );
+    }
+    Ok(())
+}
+
 proptest! {
-    /// The observer's shortcuts: the shape configuration and the first mass rows are the
-    /// full computation's, bit for bit (f32, as on the chips; rotors on, which must not
-    /// touch row 1).
+    /// The observer's shortcuts: the shape configuration is the full computation's bit for
+    /// bit, the first mass rows are its within the order of the additions (f32, as on the
+    /// chips; rotors on, which must not touch row 1).
     #[test]
     fn first_mass_rows_and_shape_configuration_equal_the_full_ones(
         t2 in 1.8f32..3.2, t3 in -2.8f32..-0.5, t4 in 0.2f32..1.3, rotor in 0.0f32..0.01,
@@ -269,8 +284,9 @@ proptest! {
         prop_assert_eq!(shape.sin_q, full.sin_q);
         prop_assert_eq!(shape.cos_q, full.cos_q);
         let (ms, mf) = m.first_mass_rows(&shape);
-        prop_assert_eq!(ms, m.stance_mass_matrix(&full)[0]);
-        prop_assert_eq!(mf, m.flight_mass_matrix(&full)[0]);
+        rows_agree(&ms, &m.stance_mass_matrix(&full)[0])?;
+        rows_agree(&mf, &m.flight_mass_matrix(&full)[0])?;
+        prop_assert_eq!(m.flight_first_row(&shape), mf);
     }
 
     /// At any θ1 too (the observer's flight start takes row 1 of M_f from it).
@@ -279,8 +295,8 @@ proptest! {
         let m = Model::<f32>::new(&Params::table_i());
         let cfg = Configuration::new(&theta.map(|v| v as f32));
         let (ms, mf) = m.first_mass_rows(&cfg);
-        prop_assert_eq!(ms, m.stance_mass_matrix(&cfg)[0]);
-        prop_assert_eq!(mf, m.flight_mass_matrix(&cfg)[0]);
+        rows_agree(&ms, &m.stance_mass_matrix(&cfg)[0])?;
+        rows_agree(&mf, &m.flight_mass_matrix(&cfg)[0])?;
     }
 
     /// The shape's configuration turned by θ1 is the direct one within the fixed-point sin/cos
