@@ -787,8 +787,11 @@ impl Firmware {
 
     /// The law's configuration and dynamics at (θ1, θ_b). M depends on the shape alone: it is
     /// made from the shape's configuration (or taken from the observer's held heel, the same
-    /// values), the rest at θ1. Out of line: the shape's temporaries stay out of the law's
-    /// frame, which is on the ATmega128's deepest stack path.
+    /// values). So does the flight's bias V_f (angle differences q_j − q_k only), and the
+    /// flight's configuration is the shape's (θ1 = 0: no sin/cos of θ1 and no rotation);
+    /// stance's G_s and contact terms take the absolute angles, the shape turned by θ1.
+    /// Out of line: the shape's temporaries stay out of the law's frame, which is on the
+    /// ATmega128's deepest stack path.
     #[inline(never)]
     fn law_dynamics(
         &self,
@@ -797,7 +800,10 @@ impl Firmware {
         theta_dot: &[f32; 4],
     ) -> (Configuration<f32>, PhaseDynamics<f32>) {
         let shape = self.observer.shape_configuration(theta_b);
-        let cfg = shape.with_foot(self.observer.theta1);
+        let cfg = match support {
+            Support::Stance => shape.with_foot(self.observer.theta1),
+            Support::Flight => shape,
+        };
         // Filled in place (each matrix passed by value is a 64-byte copy on the ATmega128).
         let mut dynamics = PhaseDynamics {
             support,
