@@ -156,8 +156,13 @@ impl<S: Scalar> Model<S> {
         )
     }
 
-    /// Row 1 of M_f alone, `first_mass_rows(cfg).1` bit for bit (the heel contact needs only
-    /// it).
+    /// Row 1 of M_s alone, `first_mass_rows(cfg).0` bit for bit.
+    pub fn stance_first_row(&self, cfg: &Configuration<S>) -> Vec4<S> {
+        Self::first_row(&self.a_stance, &Self::pair_cos(cfg))
+    }
+
+    /// Row 1 of M_f alone, `first_mass_rows(cfg).1` bit for bit (the heel contact and the
+    /// observer's flight need only it).
     pub fn flight_first_row(&self, cfg: &Configuration<S>) -> Vec4<S> {
         Self::first_row(&self.a_flight, &Self::pair_cos(cfg))
     }

@@ -286,6 +286,7 @@ proptest! {
         let (ms, mf) = m.first_mass_rows(&shape);
         rows_agree(&ms, &m.stance_mass_matrix(&full)[0])?;
         rows_agree(&mf, &m.flight_mass_matrix(&full)[0])?;
+        prop_assert_eq!(m.stance_first_row(&shape), ms);
         prop_assert_eq!(m.flight_first_row(&shape), mf);
     }
 

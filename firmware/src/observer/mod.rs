@@ -238,10 +238,39 @@ impl HeldShape {
     }
 }
 
-/// Per-shape quantities with θ1 = 0: row 1 of M_s and M_f, and the two-link CM (29).
+/// Which of the first mass rows a [`ShapeTerms`] holds: M_s's for the toe-pinned dynamics,
+/// M_f's in the air, both at a mode's change (a contact point). A stance or flight stage
+/// makes only its own (≈ 3 k cycles a row on the ATmega128).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+enum Rows {
+    Stance,
+    Flight,
+    Both,
+}
+
+impl Rows {
+    fn has(self, need: Rows) -> bool {
+        self == Rows::Both || self == need
+    }
+
+    /// The rows two terms both hold, for terms of one mode (each holds that mode's row).
+    fn common(self, other: Rows) -> Rows {
+        debug_assert!(self.has(other) || other.has(self));
+        if self == Rows::Both {
+            other
+        } else {
+            self
+        }
+    }
+}
+
+/// Per-shape quantities with θ1 = 0: row 1 of M_s and/or M_f (`rows` says which; the other
+/// is zero), and the two-link CM (29).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 struct ShapeTerms {
+    rows: Rows,
     ms: Vec4<f32>,
     mf: Vec4<f32>,
     x0: f32,
@@ -252,10 +281,11 @@ struct ShapeTerms {
 type Stage = (ShapeTerms, Shape, Shape);
 
 impl ShapeTerms {
-    /// The mean of two samples' terms.
+    /// The mean of two samples' terms (of the rows both hold).
     fn midpoint(a: &ShapeTerms, b: &ShapeTerms) -> ShapeTerms {
         let mean = |x: f32, y: f32| 0.5 * (x + y);
         ShapeTerms {
+            rows: a.rows.common(b.rows),
             ms: core::array::from_fn(|k| mean(a.ms[k], b.ms[k])),
             mf: core::array::from_fn(|k| mean(a.mf[k], b.mf[k])),
             x0: mean(a.x0, b.x0),
@@ -264,11 +294,21 @@ impl ShapeTerms {
     }
 }
 
-fn shape_terms(model: &Model<f32>, theta_b: &Shape) -> ShapeTerms {
+fn shape_terms(model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
     let cfg = Configuration::of_shape(theta_b);
-    let (ms, mf) = model.first_mass_rows(&cfg);
+    let (ms, mf) = match rows {
+        Rows::Stance => (model.stance_first_row(&cfg), [0.0; 4]),
+        Rows::Flight => ([0.0; 4], model.flight_first_row(&cfg)),
+        Rows::Both => model.first_mass_rows(&cfg),
+    };
     let [x0, y0] = model.center_of_mass(&cfg);
-    ShapeTerms { ms, mf, x0, y0 }
+    ShapeTerms {
+        rows,
+        ms,
+        mf,
+        x0,
+        y0,
+    }
 }
 
 fn row_rate(row: &Vec4<f32>, momentum: f32, omega: &Shape) -> f32 {
@@ -348,7 +388,7 @@ impl Observer {
         let cfg = Configuration::new(&theta);
         let r = model.center_of_mass(&cfg);
         let v = model.cm_velocity(&cfg, &theta_dot);
-        let mf = model.first_mass_rows(&cfg).1;
+        let mf = model.flight_first_row(&cfg);
         let mut l = 0.0;
         for c in 0..4 {
             l += mf[c] * theta_dot[c];
@@ -444,11 +484,11 @@ impl Observer {
         match self.mode {
             ContactMode::HeelDown => 0.0,
             ContactMode::HeelUp => {
-                let t = self.terms_at(model, theta_b);
+                let t = self.terms_at(model, theta_b, Rows::Stance);
                 row_rate(&t.ms, self.momentum, omega_b)
             }
             ContactMode::Flight => {
-                let t = self.terms_at(model, theta_b);
+                let t = self.terms_at(model, theta_b, Rows::Flight);
                 row_rate(&t.mf, self.momentum, omega_b)
             }
             ContactMode::HeelContact => {
@@ -519,7 +559,7 @@ impl Observer {
     }
 
     fn enter_stance(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape, sigma: f32) {
-        let t = self.terms_at(model, theta_b);
+        let t = self.terms_at(model, theta_b, Rows::Stance);
         // The stance interval after the strike starts here (`stage`).
         self.sample = Sample::Terms(*theta_b, t);
         let eq = deflection(model, t.x0);
@@ -575,11 +615,11 @@ impl Observer {
     /// previous step's end at the period's start, a contact's point after it; unless a fault
     /// or restart came between): the same values, computed once.
     #[inline(always)] // a frame of its own would deepen the stance path's stack
-    fn stage(&self, model: &Model<f32>, path: &ShapePath, s: f32) -> Stage {
+    fn stage(&self, model: &Model<f32>, path: &ShapePath, s: f32, rows: Rows) -> Stage {
         let (tb, wb) = path.at(s);
         match self.sample {
-            Sample::Terms(tb0, t) if tb0 == tb => (t, wb, tb),
-            _ => (shape_terms(model, &tb), wb, tb),
+            Sample::Terms(tb0, t) if tb0 == tb && t.rows.has(rows) => (t, wb, tb),
+            _ => (shape_terms(model, &tb, rows), wb, tb),
         }
     }
 
@@ -617,7 +657,9 @@ impl Observer {
             (ContactMode::HeelUp, Some((tb, t)), _) if tb == theta_b => {
                 row_rate(&t.ms, self.momentum, omega_b)
             }
-            (ContactMode::Flight, _, Sample::Terms(tb, t)) if tb == theta_b => {
+            (ContactMode::Flight, _, Sample::Terms(tb, t))
+                if tb == theta_b && t.rows.has(Rows::Flight) =>
+            {
                 row_rate(&t.mf, self.momentum, omega_b)
             }
             _ => self.rate(model, theta_b, omega_b),
@@ -660,11 +702,11 @@ impl Observer {
         let first = match start {
             Some(stage) => stage,
             None => {
-                made = self.stage(model, path, s_a);
+                made = self.stage(model, path, s_a, Rows::Stance);
                 &made
             }
         };
-        let last = self.stage(model, path, s_b);
+        let last = self.stage(model, path, s_b, Rows::Stance);
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
         // again with the exact midpoint when the heel lifts (its θ1, σ are then kept).
@@ -675,13 +717,13 @@ impl Observer {
             sigma = constraint_sigma(&t.ms, wb0);
             (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else {
-            self.stage(model, path, s_mid)
+            self.stage(model, path, s_mid, Rows::Stance)
         };
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
         let mut end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
         if heel_down && end.0 > eq {
-            mid = self.stage(model, path, s_mid);
+            mid = self.stage(model, path, s_mid, Rows::Stance);
             end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
         }
         let (theta1, sigma) = end;
@@ -707,7 +749,7 @@ impl Observer {
         let dt = path.h / LIFTOFF_STEPS as f32;
         // Each sub-interval starts where the previous one ended: its start stage and CM
         // velocity are the previous end's (the same values, not recomputed).
-        let mut a: Stage = self.stage(model, path, 0.0);
+        let mut a: Stage = self.stage(model, path, 0.0, Rows::Stance);
         let mut vy_a = self.stance_cm_velocity_y(model, &a);
         for k in 0..LIFTOFF_STEPS {
             let (s_a, s_b) = (
@@ -736,7 +778,7 @@ impl Observer {
         self.sample = Sample::Terms(at.2, at.0);
         self.enter_flight(model, &at.2, &at.1);
         let l = self.momentum;
-        self.theta1 += self.flight_quadrature(model, path, s_a, 1.0, l);
+        self.theta1 += self.flight_quadrature(model, path, (s_a, 1.0), l, Rows::Flight);
         let (cm, v) = ballistic(model, self.cm, self.cm_velocity, (1.0 - s_a) * path.h);
         self.cm = cm;
         self.cm_velocity = v;
@@ -806,12 +848,13 @@ impl Observer {
         // Before the contact: the start sample extrapolated.
         let pre = before_contact(input);
         // It leaves the contact's terms as the sample, for the impact and the interval after.
-        self.theta1 += self.flight_quadrature(model, &pre, 0.0, at, l);
+        // Both rows at the contact: the impact and the stance after it take M_s's.
+        self.theta1 += self.flight_quadrature(model, &pre, (0.0, at), l, Rows::Both);
         let (cm_c, v_c) = ballistic(model, self.cm, self.cm_velocity, at * h);
         self.cm = cm_c;
         self.cm_velocity = v_c;
         let (tb_c, wb_c) = pre.at(at);
-        let t = self.terms_at(model, &tb_c);
+        let t = self.terms_at(model, &tb_c, Rows::Flight);
         let theta1_dot = row_rate(&t.mf, l, &wb_c);
         let event = if toe_first {
             let sigma = toe_impact(model, self.theta1, &tb_c, theta1_dot, &wb_c, v_c);
@@ -849,18 +892,18 @@ impl Observer {
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
-        s_a: f32,
-        s_b: f32,
+        (s_a, s_b): (f32, f32),
         l: f32,
+        end_rows: Rows,
     ) -> f32 {
-        let f0 = self.flight_rate_at(model, path, s_a, l, false);
-        let fm = self.flight_rate_at(model, path, 0.5 * (s_a + s_b), l, false);
-        let f1 = self.flight_rate_at(model, path, s_b, l, true);
+        let f0 = self.flight_rate_at(model, path, s_a, l, None);
+        let fm = self.flight_rate_at(model, path, 0.5 * (s_a + s_b), l, None);
+        let f1 = self.flight_rate_at(model, path, s_b, l, Some(end_rows));
         simpson((s_b - s_a) * path.h, f0, fm, f1)
     }
 
     /// θ̇1 in flight at the path's point `s` (the sample's terms when they are of its shape);
-    /// with `keep`, that point's terms become the sample.
+    /// with `keep`, that point's terms, with those rows (M_f's among them), become the sample.
     #[inline(never)]
     fn flight_rate_at(
         &mut self,
@@ -868,22 +911,22 @@ impl Observer {
         path: &ShapePath,
         s: f32,
         l: f32,
-        keep: bool,
+        keep: Option<Rows>,
     ) -> f32 {
-        let (t, wb, tb) = self.stage(model, path, s);
-        if keep {
+        let (t, wb, tb) = self.stage(model, path, s, keep.unwrap_or(Rows::Flight));
+        if keep.is_some() {
             self.sample = Sample::Terms(tb, t);
         }
         row_rate(&t.mf, l, &wb)
     }
 
     fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
-        let (t0, wb0, _) = self.stage(model, path, 0.0);
+        let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
         let (tb_e, wb_e) = path.at(1.0);
-        let t_e = shape_terms(model, &tb_e);
+        let t_e = shape_terms(model, &tb_e, Rows::Flight);
         let f0 = row_rate(&t0.mf, l, &wb0);
-        let fm = row_rate(&shape_terms(model, &tb_m).mf, l, &wb_m);
+        let fm = row_rate(&shape_terms(model, &tb_m, Rows::Flight).mf, l, &wb_m);
         let f1 = row_rate(&t_e.mf, l, &wb_e);
         self.sample = Sample::Terms(tb_e, t_e);
         simpson(path.h, f0, fm, f1)
@@ -899,10 +942,10 @@ impl Observer {
     }
 
     /// The shape terms at θ_b: the sample's when they are of θ_b, else made.
-    fn terms_at(&self, model: &Model<f32>, theta_b: &Shape) -> ShapeTerms {
+    fn terms_at(&self, model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
         match &self.sample {
-            Sample::Terms(tb, t) if tb == theta_b => *t,
-            _ => shape_terms(model, theta_b),
+            Sample::Terms(tb, t) if tb == theta_b && t.rows.has(rows) => *t,
+            _ => shape_terms(model, theta_b, rows),
         }
     }
 
@@ -967,7 +1010,13 @@ impl Observer {
     ) -> ObserverEvent {
         let (theta1_b, p_b) = heel_rk4(model, path, s_a, s_b, self.theta1, self.momentum);
         if theta1_b >= 0.0 {
-            return self.toe_strike_on_heel(model, path, s_a, s_b, theta1_b);
+            let event = self.toe_strike_on_heel(model, path, s_a, s_b, theta1_b);
+            if let ObserverEvent::ToeTouchdown { at, .. } = event {
+                // The rest in stance, after the strike's frame is gone (the two nested were
+                // the ATmega128's deepest stack path).
+                self.stance_rest(model, path, at, s_b);
+            }
+            return event;
         }
         self.theta1 = theta1_b;
         self.momentum = p_b;
@@ -979,10 +1028,18 @@ impl Observer {
         ObserverEvent::None
     }
 
+    /// Stance over [s_a, s_b] from the contact mode just entered. Out of line: the interval's
+    /// end stage, which it returns, stays out of [`Self::heel_interval`]'s frame.
+    #[inline(never)]
+    fn stance_rest(&mut self, model: &Model<f32>, path: &ShapePath, s_a: f32, s_b: f32) {
+        let heel_down = self.mode == ContactMode::HeelDown;
+        self.stance_interval(model, path, s_a, s_b, heel_down);
+    }
+
     /// The toe strikes inside a heel-contact interval [s_a, s_b] whose end has θ1 = `theta1_b`
-    /// ≥ 0: located where θ1 crosses 0 (linearly between the ends), the impact applied there
-    /// and the rest integrated in stance. Out of line: its stages and the stance interval
-    /// stay out of [`Self::heel_interval`]'s frame, on the deepest stack path (its RK4).
+    /// ≥ 0: located where θ1 crosses 0 (linearly between the ends) and the impact applied
+    /// there; the caller integrates the rest in stance. Out of line: its temporaries stay out
+    /// of [`Self::heel_interval`]'s frame, on the deepest stack path (its RK4).
     #[inline(never)]
     fn toe_strike_on_heel(
         &mut self,
@@ -1007,8 +1064,6 @@ impl Observer {
         let sigma = toe_impact(model, self.theta1, &tb, theta1_dot, &wb, v);
         let theta1_c = self.theta1;
         self.enter_stance(model, &tb, &wb, sigma);
-        let heel_down = self.mode == ContactMode::HeelDown;
-        self.stance_interval(model, path, s_t, s_b, heel_down);
         ObserverEvent::ToeTouchdown {
             at: s_t,
             theta1: theta1_c,

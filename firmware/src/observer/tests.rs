@@ -353,7 +353,7 @@ fn the_heel_down_interval_equals_the_exact_midpoint_one() {
         // The exact-midpoint reference.
         let stage = |s: f32| {
             let (tb, wb) = path.at(s);
-            (shape_terms(&m, &tb), wb, tb)
+            (shape_terms(&m, &tb, Rows::Stance), wb, tb)
         };
         let stages = [stage(0.0), stage(0.5), stage(1.0)];
         let th0 = deflection(&m, stages[0].0.x0);
