@@ -64,10 +64,15 @@ impl ShapePath {
         }
     }
 
-    /// (θ_b, θ̇_b) at fraction `s` of the period.
+    /// (θ_b, θ̇_b) at fraction `s` of the period. A Hermite path's ends are its samples,
+    /// returned as they are: the basis there is 0s and 1s (θ0 + (θ1 − θ0) is θ1 whenever the
+    /// difference is exact, as between samples of one joint), and the stages at the ends are
+    /// most of a period's (≈ 5 k cycles a point saved on the ATmega128).
     pub fn at(&self, s: f32) -> (Shape, Shape) {
         let h = self.h;
         match self.kind {
+            Kind::Hermite { omega0, .. } if s == 0.0 => (self.theta0, omega0),
+            Kind::Hermite { omega1, .. } if s == 1.0 => (self.theta1, omega1),
             Kind::Hermite { omega0, omega1 } => {
                 hermite_at(h, &self.theta0, &omega0, &self.theta1, &omega1, s)
             }
@@ -83,7 +88,7 @@ impl ShapePath {
             }
             Kind::After { s0, omega } => {
                 let span = (1.0 - s0) * h;
-                if !(span > 0.0) {
+                if !(span > 0.0) || s == 1.0 {
                     return (self.theta1, omega);
                 }
                 // Not a nested ShapePath: its frame would deepen the ATmega128's stack.
@@ -181,6 +186,19 @@ mod tests {
                 }
             }
         }
+        // A path's ends are its samples exactly, the general form's values there.
+        let path = ShapePath::hermite(0.01, theta0, omega0, theta1, omega1);
+        assert_eq!(path.at(0.0), (theta0, omega0));
+        assert_eq!(path.at(1.0), (theta1, omega1));
+        for (s, (tb, wb)) in [(0.0, (theta0, omega0)), (1.0, (theta1, omega1))] {
+            let (p, v) = hermite_at(0.01, &theta0, &omega0, &theta1, &omega1, s);
+            for j in 0..JOINT_COUNT {
+                assert!((p[j] - tb[j]).abs() <= f32::EPSILON * tb[j].abs(), "{s} {j}");
+                assert!((v[j] - wb[j]).abs() <= 1e-4 * wb[j].abs(), "{s} {j}");
+            }
+        }
+        let after = ShapePath::after_impact(0.01, 0.4, theta0, theta1, omega1);
+        assert_eq!(after.at(1.0), (theta1, omega1));
         let (p, v) = hermite_at(0.0, &theta0, &omega0, &theta1, &omega1, 0.5);
         assert_eq!(
             (p[0], v),
