@@ -211,6 +211,66 @@ impl<S: Scalar> PhaseDynamics<S> {
     }
 }
 
+impl<S: Scalar> PhaseDynamics<S> {
+    /// [`Self::shape_accelerations`] of `[u + lag (act − u), act]`, for the law's own
+    /// unsaturated command `u` (whose shape acceleration is the law's `a_b`, with the held
+    /// heel's τ1 = `tau1`, or 0 with the heel free or in flight): the forward dynamics are
+    /// affine in the torques, so one solve of M Δθ̈ = (0, act − u) gives both, where
+    /// `shape_accelerations` makes two. A held heel that would pull for one of them gets its
+    /// full solve (the heel lifts). `None` when the law's heel was held but not pushing (its
+    /// command then is not `a_b`'s on the held heel): solve each. Out of line, as
+    /// `shape_accelerations`: its factors stay out of the law's frame, which is on the
+    /// ATmega128's deepest stack path.
+    #[inline(never)]
+    pub fn blend_accelerations(
+        &self,
+        (a_b, u, tau1): (&[S; 3], &[S; 3], S),
+        act: &[S; 3],
+        lag: S,
+        heel_held: bool,
+    ) -> Option<[Option<([S; 3], S)>; 2]> {
+        let held = heel_held && self.support == Support::Stance;
+        if held && !(tau1 > S::ZERO) {
+            return None;
+        }
+        let m = &self.mass;
+        let d = [S::ZERO, act[0] - u[0], act[1] - u[1], act[2] - u[2]];
+        let factors = if held {
+            linalg::Ldl4::factor_held(m)
+        } else {
+            linalg::Ldl4::factor(m)
+        };
+        let y = factors?.solve(&d);
+        let mut d_tau1 = S::ZERO;
+        for j in 0..3 {
+            d_tau1 += m[0][j + 1] * y[j + 1];
+        }
+        // A held heel that would pull for torques x lifts: θ̈ from the full M with τ1 = 0,
+        // factored once for both (as `shape_accelerations` does).
+        let mut full: Option<Option<linalg::Ldl4<S>>> = None;
+        let mut at = |w: S, x: &[S; 3]| -> Option<([S; 3], S)> {
+            let acc = core::array::from_fn(|j| a_b[j] + w * y[j + 1]);
+            let needed = tau1 + w * d_tau1;
+            if !held || needed >= S::ZERO {
+                return Some((acc, if held { needed } else { tau1 }));
+            }
+            let rhs = [
+                -self.bias[0],
+                x[0] - self.bias[1],
+                x[1] - self.bias[2],
+                x[2] - self.bias[3],
+            ];
+            let acc = full
+                .get_or_insert_with(|| linalg::Ldl4::factor(m))
+                .as_ref()?
+                .solve(&rhs);
+            Some(([acc[1], acc[2], acc[3]], S::ZERO))
+        };
+        let applied: [S; 3] = core::array::from_fn(|j| u[j] + (act[j] - u[j]) * lag);
+        Some([at(lag, &applied), at(S::ONE, act)])
+    }
+}
+
 /// Given M θ̈ + bias = (τ1, u) and θ̈_b = a_b, returns u and θ̈1.
 fn solve_passive_row<S: Scalar>(
     mass: &Mat4<S>,

@@ -350,3 +350,58 @@ fn f32_law_torques_are_within_1e_3_of_the_f64_model() {
     std::eprintln!("f32 law torques against f64: worst relative difference {worst:e}");
     assert!(worst < 1e-3, "worst relative difference {worst:e}");
 }
+
+/// The one-solve predictions from the law's own command equal the two solves of
+/// `shape_accelerations` (up to rounding), in stance with the heel held or free and in
+/// flight; a held heel that would pull for the blend's torques is solved in full as there.
+#[test]
+fn blended_accelerations_equal_the_two_solves() {
+    let model = Model::<f32>::new(&Params::table_i());
+    let (mut worst, mut cases, mut lifted) = (0.0f32, 0, 0);
+    for k in 0..300u32 {
+        let (theta, theta_dot, a_b) = jump_sized_state(k);
+        let (theta, theta_dot) = (theta.map(|v| v as f32), theta_dot.map(|v| v as f32));
+        let a_b = a_b.map(|v| v as f32);
+        let act: [f32; 3] = core::array::from_fn(|j| 3.0 * (((k + j as u32) % 7) as f32 - 3.0));
+        let cfg = Configuration::new(&theta);
+        for (support, held) in [
+            (Support::Stance, true),
+            (Support::Stance, false),
+            (Support::Flight, false),
+        ] {
+            let d = PhaseDynamics::new(&model, support, &cfg, &theta_dot);
+            let (out, tau1) = if held {
+                d.law_heel_down(&a_b)
+            } else {
+                (d.law(0.0, &a_b), 0.0)
+            };
+            let lag = 0.37;
+            let Some(got) = d.blend_accelerations((&a_b, &out.torques, tau1), &act, lag, held)
+            else {
+                assert!(held && tau1 <= 0.0, "case {k}");
+                continue;
+            };
+            let applied: [f32; 3] =
+                core::array::from_fn(|j| out.torques[j] + (act[j] - out.torques[j]) * lag);
+            let want = d.shape_accelerations([&applied, &act], held, 0.0);
+            for (g, w) in got.iter().zip(&want) {
+                let ((ga, gt), (wa, wt)) = (g.unwrap(), w.unwrap());
+                let scale = wa.iter().fold(1000.0f32, |m, v| m.max(v.abs()));
+                for j in 0..3 {
+                    worst = worst.max((ga[j] - wa[j]).abs() / scale);
+                }
+                assert!(
+                    (gt - wt).abs() <= 1e-3 * (1.0 + wt.abs()),
+                    "case {k}: {gt} {wt}"
+                );
+                if held && wt == 0.0 {
+                    lifted += 1;
+                }
+            }
+            cases += 1;
+        }
+    }
+    std::eprintln!("blended accelerations: worst relative difference {worst:e} over {cases} cases, {lifted} lifted heels");
+    assert!(cases > 600);
+    assert!(worst < 1e-4, "worst relative difference {worst:e}");
+}

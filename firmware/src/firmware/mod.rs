@@ -846,10 +846,10 @@ impl Firmware {
             ),
             _ => (a_b, 1.0),
         };
-        let out = if heel_held {
-            dynamics.law_heel_down(&a_b).0
+        let (out, tau1) = if heel_held {
+            dynamics.law_heel_down(&a_b)
         } else {
-            dynamics.law(0.0, &a_b)
+            (dynamics.law(0.0, &a_b), 0.0)
         };
         let requested = out.torques;
         let mut saturated = false;
@@ -866,9 +866,23 @@ impl Firmware {
             }
             c
         });
-        let applied = self.mean_applied_torque(&commanded);
-        let [for_command, at_start] =
-            dynamics.shape_accelerations([&applied, &self.actuator_torque], heel_held, 0.0);
+        // The motion the command will give over the period (through the servos' lag) and the
+        // one their present torque gives now: from the law's own a_b by one solve when the
+        // command is the law's.
+        let blended = (!saturated && finite)
+            .then(|| {
+                dynamics.blend_accelerations(
+                    (&a_b, &commanded, tau1),
+                    &self.actuator_torque,
+                    self.lag.mean,
+                    heel_held,
+                )
+            })
+            .flatten();
+        let [for_command, at_start] = blended.unwrap_or_else(|| {
+            let applied = self.mean_applied_torque(&commanded);
+            dynamics.shape_accelerations([&applied, &self.actuator_torque], heel_held, 0.0)
+        });
         let (accel, heel_load) = for_command
             .filter(|(a, t)| a.iter().all(|v| v.is_finite()) && t.is_finite())
             .unwrap_or((a_b, 0.0));

@@ -193,7 +193,10 @@ mod tests {
         for (s, (tb, wb)) in [(0.0, (theta0, omega0)), (1.0, (theta1, omega1))] {
             let (p, v) = hermite_at(0.01, &theta0, &omega0, &theta1, &omega1, s);
             for j in 0..JOINT_COUNT {
-                assert!((p[j] - tb[j]).abs() <= f32::EPSILON * tb[j].abs(), "{s} {j}");
+                assert!(
+                    (p[j] - tb[j]).abs() <= f32::EPSILON * tb[j].abs(),
+                    "{s} {j}"
+                );
                 assert!((v[j] - wb[j]).abs() <= 1e-4 * wb[j].abs(), "{s} {j}");
             }
         }
