@@ -74,6 +74,10 @@ pub fn output_zeroing<S: Scalar>(
     solve_passive_row(&mass, &bias, tau1, &a_b)
 }
 
+/// A forward-dynamics prediction: the shape acceleration θ̈_b and the contact torque τ1 the
+/// ground supplies for it (`None`: M not positive definite, a non-finite state).
+pub type Prediction<S> = Option<([S; 3], S)>;
+
 /// The dynamics of the law's phase at one state: M and the bias (V + G in stance, V_f in
 /// flight), computed once per period and used by the law and by the acceleration prediction.
 #[derive(Clone, Copy, Debug)]
@@ -159,7 +163,7 @@ impl<S: Scalar> PhaseDynamics<S> {
     /// and τ1 = b_1 + M_1b θ̈_b as long as that pushes (τ1 ≥ 0); otherwise (heel lifting, heel
     /// up, flight) the full M θ̈ = (τ1, u) − b with `tau1` (0 in flight). `None` if M is not
     /// positive definite (a non-finite state).
-    pub fn shape_acceleration(&self, u: &[S; 3], heel_held: bool, tau1: S) -> Option<([S; 3], S)> {
+    pub fn shape_acceleration(&self, u: &[S; 3], heel_held: bool, tau1: S) -> Prediction<S> {
         let [acc] = self.shape_accelerations([u], heel_held, tau1);
         acc
     }
@@ -174,7 +178,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         torques: [&[S; 3]; N],
         heel_held: bool,
         tau1: S,
-    ) -> [Option<([S; 3], S)>; N] {
+    ) -> [Prediction<S>; N] {
         let m = &self.mass;
         let b = &self.bias;
         let held = heel_held && self.support == Support::Stance;
@@ -228,7 +232,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         act: &[S; 3],
         lag: S,
         heel_held: bool,
-    ) -> Option<[Option<([S; 3], S)>; 2]> {
+    ) -> Option<[Prediction<S>; 2]> {
         let held = heel_held && self.support == Support::Stance;
         if held && !(tau1 > S::ZERO) {
             return None;
@@ -248,7 +252,7 @@ impl<S: Scalar> PhaseDynamics<S> {
         // A held heel that would pull for torques x lifts: θ̈ from the full M with τ1 = 0,
         // factored once for both (as `shape_accelerations` does).
         let mut full: Option<Option<linalg::Ldl4<S>>> = None;
-        let mut at = |w: S, x: &[S; 3]| -> Option<([S; 3], S)> {
+        let mut at = |w: S, x: &[S; 3]| -> Prediction<S> {
             let acc = core::array::from_fn(|j| a_b[j] + w * y[j + 1]);
             let needed = tau1 + w * d_tau1;
             if !held || needed >= S::ZERO {
