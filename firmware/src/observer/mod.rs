@@ -677,7 +677,7 @@ impl Observer {
         s_b: f32,
         heel_down: bool,
     ) -> (Shape, ShapeTerms) {
-        let end = self.stance_interval_from(model, path, s_a, s_b, heel_down, None);
+        let end = self.stance_interval_from(model, path, (s_a, s_b), heel_down, None, false);
         (end.2, end.0)
     }
 
@@ -687,10 +687,10 @@ impl Observer {
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
-        s_a: f32,
-        s_b: f32,
+        (s_a, s_b): (f32, f32),
         heel_down: bool,
         start: Option<&Stage>,
+        mid_from_ends: bool,
     ) -> Stage {
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
@@ -709,12 +709,18 @@ impl Observer {
         let last = self.stage(model, path, s_b, Rows::Stance);
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
-        // again with the exact midpoint when the heel lifts (its θ1, σ are then kept).
+        // again with the exact midpoint when the heel lifts (its θ1, σ are then kept), but
+        // for short sub-intervals (`mid_from_ends`), where the mean is kept.
         let mut mid = if heel_down {
             let (tb, wb) = path.at(s_mid);
             let (t, wb0, _) = first;
             theta1 = deflection(model, t.x0);
             sigma = constraint_sigma(&t.ms, wb0);
+            (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
+        } else if mid_from_ends {
+            // Short sub-intervals (the liftoff test's quarter periods): the midpoint's terms
+            // as the mean of the ends', its θ_b and θ̇_b from the path.
+            let (tb, wb) = path.at(s_mid);
             (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else {
             self.stage(model, path, s_mid, Rows::Stance)
@@ -722,7 +728,7 @@ impl Observer {
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
         let mut end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
-        if heel_down && end.0 > eq {
+        if heel_down && end.0 > eq && !mid_from_ends {
             mid = self.stage(model, path, s_mid, Rows::Stance);
             end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
         }
@@ -759,7 +765,7 @@ impl Observer {
             // What stance_interval changes, for the rollback.
             let before = (self.theta1, self.momentum, self.mode);
             let heel_down = self.mode == ContactMode::HeelDown;
-            let b = self.stance_interval_from(model, path, s_a, s_b, heel_down, Some(&a));
+            let b = self.stance_interval_from(model, path, (s_a, s_b), heel_down, Some(&a), true);
             let vy_b = self.stance_cm_velocity_y(model, &b);
             if (vy_b - vy_a) / dt < -g {
                 (self.theta1, self.momentum, self.mode) = before;
