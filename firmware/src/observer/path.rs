@@ -117,21 +117,7 @@ fn hermite_at(
     omega1: &Shape,
     s: f32,
 ) -> (Shape, Shape) {
-    let s2 = s * s;
-    let s3 = s2 * s;
-    let h01 = 3.0 * s2 - 2.0 * s3;
-    let (h10, h11) = ((s3 - 2.0 * s2 + s) * h, (s3 - s2) * h);
-    // Rates: d/dt = (1/h) d/ds; the rate terms' h and 1/h cancel.
-    let d01 = if h > 0.0 {
-        (6.0 * s - 6.0 * s2) / h
-    } else {
-        0.0
-    };
-    let (d10, d11) = if h > 0.0 {
-        (3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s)
-    } else {
-        (1.0, 0.0) // no span: the start rate
-    };
+    let [h01, h10, h11, d01, d10, d11] = hermite_weights(h, s);
     let mut p = [0.0; JOINT_COUNT];
     let mut v = [0.0; JOINT_COUNT];
     for j in 0..JOINT_COUNT {
@@ -140,6 +126,30 @@ fn hermite_at(
         v[j] = d01 * delta + d10 * omega0[j] + d11 * omega1[j];
     }
     (p, v)
+}
+
+/// The weights of [`hermite_at`]: (h01, h10·h, h11·h) for the angle, (d01/h, d10, d11) for
+/// the rate. At s = ½, every RK4 and Simpson midpoint, they are 0.5, ±h/8, 1.5/h and −¼,
+/// which the general form gives there exactly (its sums of powers of ½ are exact): taken
+/// directly, without its ~20 operations (~1.7 k cycles on the ATmega128).
+fn hermite_weights(h: f32, s: f32) -> [f32; 6] {
+    let span = h > 0.0;
+    if s == 0.5 && span {
+        let e = 0.125 * h;
+        return [0.5, e, -e, 1.5 / h, -0.25, -0.25];
+    }
+    let s2 = s * s;
+    let s3 = s2 * s;
+    let h01 = 3.0 * s2 - 2.0 * s3;
+    let (h10, h11) = ((s3 - 2.0 * s2 + s) * h, (s3 - s2) * h);
+    // Rates: d/dt = (1/h) d/ds; the rate terms' h and 1/h cancel.
+    let d01 = if span { (6.0 * s - 6.0 * s2) / h } else { 0.0 };
+    let (d10, d11) = if span {
+        (3.0 * s2 - 4.0 * s + 1.0, 3.0 * s2 - 2.0 * s)
+    } else {
+        (1.0, 0.0) // no span: the start rate
+    };
+    [h01, h10, h11, d01, d10, d11]
 }
 
 #[cfg(test)]
@@ -199,6 +209,19 @@ mod tests {
                 );
                 assert!((v[j] - wb[j]).abs() <= 1e-4 * wb[j].abs(), "{s} {j}");
             }
+        }
+        // The midpoint's weights are the general form's, bit for bit.
+        for h in [0.01f32, 0.0007, 0.0123] {
+            let (s, s2, s3) = (0.5f32, 0.25f32, 0.125f32);
+            let general = [
+                3.0 * s2 - 2.0 * s3,
+                (s3 - 2.0 * s2 + s) * h,
+                (s3 - s2) * h,
+                (6.0 * s - 6.0 * s2) / h,
+                3.0 * s2 - 4.0 * s + 1.0,
+                3.0 * s2 - 2.0 * s,
+            ];
+            assert_eq!(hermite_weights(h, 0.5), general, "{h}");
         }
         let after = ShapePath::after_impact(0.01, 0.4, theta0, theta1, omega1);
         assert_eq!(after.at(1.0), (theta1, omega1));
