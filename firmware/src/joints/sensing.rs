@@ -224,8 +224,13 @@ struct JointSums {
     ticks: i16,
     /// Σ sign · Present Speed, units.
     speed: i16,
-    /// Σ sign · Present Load · stall torque at the servo's voltage, N·m per 1023 units.
-    load_torque: f32,
+    /// Σ sign · Present Load of the servos at the first one's stall torque `load_stall`, units:
+    /// a joint's two servos usually share their supply, and then the sum costs one conversion
+    /// and one product.
+    load_units: i16,
+    load_stall: f32,
+    /// Σ sign · Present Load · stall torque of the others, N·m per 1023 units.
+    load_other: f32,
     /// Σ sample time, µs.
     time_us: i32,
     /// Some servo's speed register was at or above the saturation threshold.
@@ -253,9 +258,22 @@ impl JointSums {
         // |Σ| ≤ 2 · 1023 for the two servos of a joint; saturate for a misconfigured table.
         self.ticks = self.ticks.saturating_add(ticks);
         self.speed = self.speed.saturating_add(speed);
-        self.load_torque += cal.signed_units(fb.present_load) as f32 * stall;
+        let load = cal.signed_units(fb.present_load);
+        if self.n == 1 {
+            self.load_stall = stall;
+        }
+        if stall.to_bits() == self.load_stall.to_bits() {
+            self.load_units = self.load_units.saturating_add(load);
+        } else {
+            self.load_other += load as f32 * stall;
+        }
         self.time_us += cfg.sample_time_us[i] as i32;
         self.saturated |= fb.present_speed & units::MAGNITUDE_MAX >= cfg.speed_saturation_units;
+    }
+
+    /// Σ sign · Present Load · stall torque, N·m per 1023 units.
+    fn load_torque(&self) -> f32 {
+        self.load_units as f32 * self.load_stall + self.load_other
     }
 
     /// The two legs' angle and speed gaps (rad, rad/s), when both answered.
@@ -519,7 +537,7 @@ impl Sensing {
             sample.theta[j] = theta;
             sample.rate_register[j] = reg;
             sample.rate[j] = rate;
-            sample.torque[j] = sums.load_torque * k.torque;
+            sample.torque[j] = sums.load_torque() * k.torque;
             sample.measured |= 1 << j;
             if from_pos {
                 sample.rate_from_position |= 1 << j;

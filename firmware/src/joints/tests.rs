@@ -232,6 +232,20 @@ fn load_registers_give_the_joint_torque_with_the_mirror_signs() {
     }
     let out = s.update(&CALIBRATION, &StallTorque::PAPER, &r, 0.01, &[0.0; 3]);
     assert!((out.sample.torque[1] - 4.0).abs() < 2.0 * stall / 1023.0);
+    // The two at different supplies (servo 3 at 15 V): each load at its own stall torque.
+    let stall15 = StallTorque::PAPER.at(15.0);
+    r.voltage[3] = Some(150);
+    if let Some(fb) = &mut r.feedback[3] {
+        fb.present_load = units::fraction_to_load(CALIBRATION[3].to_joint(2.0) / stall15);
+    }
+    let out = s.update(&CALIBRATION, &StallTorque::PAPER, &r, 0.01, &[0.0; 3]);
+    assert!(
+        (out.sample.torque[1] - 4.0).abs() < 2.0 * stall / 1023.0,
+        "{:?}",
+        out.sample.torque
+    );
+    // Its load taken at servo 2's stall torque would give 18/15 of its share (4.4 N·m).
+    assert!((out.sample.torque[1] - (2.0 + 2.0 * 18.0 / 15.0)).abs() > 0.2);
 }
 
 /// The supplies of servos at `volts` with the actuation's stall torque.
