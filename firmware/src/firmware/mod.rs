@@ -326,7 +326,16 @@ impl Firmware {
                     if was_on && dt > self.config.supervisor.overrun_factor * period {
                         detected.insert(FaultFlags::OVERRUN);
                     }
-                    dt.clamp(0.5 * period, 2.0 * period)
+                    // Not f32::clamp, which panics when its bounds are out of order (a NaN
+                    // or negative configured period).
+                    let (lo, hi) = (0.5 * period, 2.0 * period);
+                    if dt < lo {
+                        lo
+                    } else if dt > hi {
+                        hi
+                    } else {
+                        dt
+                    }
                 }
             }
         };
