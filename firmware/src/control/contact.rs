@@ -43,20 +43,6 @@ pub fn toe_reaction(
     ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b).at(a_b)
 }
 
-/// [`toe_reaction`] from the point form the contact limit tries first (the tests compare
-/// the two).
-#[cfg(test)]
-pub(super) fn toe_reaction_at_point(
-    model: &Model<f32>,
-    dynamics: &PhaseDynamics<f32>,
-    cfg: &Configuration<f32>,
-    theta_dot: &Vec4<f32>,
-    a_b: &[f32; 3],
-    heel_held: bool,
-) -> [f32; 2] {
-    ReactionTerms::new(model, dynamics, cfg, theta_dot).at(heel_held, a_b)
-}
-
 /// F = f + G a_b.
 #[derive(Clone, Copy, Debug)]
 struct Affine {
@@ -80,7 +66,7 @@ impl Affine {
 /// acceleration a_CM = J̇ θ̇ + J θ̈ (`cm_acceleration_affine`), the held heel's
 /// τ1 = b_1 + M_1b a_b, M_11 and d1 cos θ1 (the heel force's lever).
 #[derive(Clone, Copy, Debug)]
-struct ReactionTerms {
+pub(super) struct ReactionTerms {
     v: [f32; 2],
     jac: [Vec4<f32>; 2],
     tau1: (f32, [f32; 3]),
@@ -91,7 +77,7 @@ struct ReactionTerms {
 }
 
 impl ReactionTerms {
-    fn new(
+    pub(super) fn new(
         model: &Model<f32>,
         dynamics: &PhaseDynamics<f32>,
         cfg: &Configuration<f32>,
@@ -123,7 +109,7 @@ impl ReactionTerms {
     /// τ1/(d1 cos θ1) while the held heel pushes, else θ̈1 = −τ1/M_11 and no heel force;
     /// F = m (a_CM + g ŷ) − F_heel ŷ. [`ToeReaction::at`]'s value up to rounding, without
     /// the affine forms (the contact limit's usual case needs this one point only).
-    fn at(&self, heel_held: bool, a_b: &[f32; 3]) -> [f32; 2] {
+    pub(super) fn at(&self, heel_held: bool, a_b: &[f32; 3]) -> [f32; 2] {
         let tau1 = held_torque(&self.tau1, a_b);
         let (theta1_ddot, heel) = if heel_held && tau1 > 0.0 {
             let heel = if self.lever > 0.0 {

@@ -10,8 +10,6 @@
 mod contact;
 mod discrete;
 
-#[cfg(test)]
-use contact::toe_reaction_at_point;
 pub use contact::{limit_for_contact, toe_reaction, ContactLimits};
 pub use discrete::{pole_matched_gains, sampled_poles, GainMapping};
 

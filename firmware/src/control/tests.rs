@@ -294,7 +294,7 @@ fn the_affine_toe_reaction_equals_the_direct_one() {
         for held in [true, false] {
             let want = toe_reaction_direct(&model, &d, &cfg, &theta_dot, &a_b, held);
             let affine = toe_reaction(&model, &d, &cfg, &theta_dot, &a_b, held);
-            let point = toe_reaction_at_point(&model, &d, &cfg, &theta_dot, &a_b, held);
+            let point = contact::ReactionTerms::new(&model, &d, &cfg, &theta_dot).at(held, &a_b);
             for got in [affine, point] {
                 for r in 0..2 {
                     // Relative to the larger of the reaction and the weight (a reaction near 0

@@ -332,6 +332,26 @@ fn the_state_is_clamped_and_never_non_finite() {
     let _ = f32::ZERO;
 }
 
+/// A pseudo-random number in [−1, 1], the i-th of case k.
+fn unit(k: u32, i: u32) -> f32 {
+    (k.wrapping_mul(2654435761).rotate_left(i * 5) % 2001) as f32 / 1000.0 - 1.0
+}
+
+/// Case k of a fixed set of 10 ms shape paths around the stance posture, with rates of a
+/// jump's size (to 15 rad/s): (θ_b at the start, the path).
+fn jump_sized_path(k: u32) -> ([f32; 3], ShapePath) {
+    let u = |i: u32| unit(k, i);
+    let h = 0.01;
+    let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
+    let omega0: [f32; 3] = core::array::from_fn(|j| 15.0 * u(3 + j as u32));
+    let omega1: [f32; 3] = core::array::from_fn(|j| 15.0 * u(6 + j as u32));
+    let theta1: [f32; 3] = core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
+    (
+        theta0,
+        ShapePath::hermite(h, theta0, omega0, theta1, omega1),
+    )
+}
+
 /// From the heel down the stance interval takes the midpoint's shape terms as the mean of
 /// the end samples' to decide whether the heel lifts, and integrates again with the exact
 /// ones when it does: over heel-down periods of both outcomes the result must equal the
@@ -341,15 +361,8 @@ fn the_heel_down_interval_equals_the_exact_midpoint_one() {
     let m = model();
     let (mut lifted, mut held) = (0, 0);
     for k in 0..2000u32 {
-        let u =
-            |i: u32| (k.wrapping_mul(2654435761).rotate_left(i * 5) % 2001) as f32 / 1000.0 - 1.0;
         let h = 0.01;
-        let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
-        let omega0: [f32; 3] = core::array::from_fn(|j| 15.0 * u(3 + j as u32));
-        let omega1: [f32; 3] = core::array::from_fn(|j| 15.0 * u(6 + j as u32));
-        let theta1: [f32; 3] =
-            core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
-        let path = ShapePath::hermite(h, theta0, omega0, theta1, omega1);
+        let (theta0, path) = jump_sized_path(k);
         let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
         o.stance_interval(&m, &path, 0.0, 1.0, true);
         // The exact-midpoint reference.
@@ -386,15 +399,8 @@ fn a_quarter_period_with_the_mean_midpoint_terms_is_the_exact_one() {
     let m = model();
     let (mut worst_theta1, mut worst_sigma, mut cases) = (0.0f32, 0.0f32, 0);
     for k in 0..2000u32 {
-        let u =
-            |i: u32| (k.wrapping_mul(2654435761).rotate_left(i * 5) % 2001) as f32 / 1000.0 - 1.0;
-        let h = 0.01;
-        let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
-        let omega0: [f32; 3] = core::array::from_fn(|j| 15.0 * u(3 + j as u32));
-        let omega1: [f32; 3] = core::array::from_fn(|j| 15.0 * u(6 + j as u32));
-        let theta1: [f32; 3] =
-            core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
-        let path = ShapePath::hermite(h, theta0, omega0, theta1, omega1);
+        let u = |i: u32| unit(k, i);
+        let (theta0, path) = jump_sized_path(k);
         let start = |o: &mut Observer| {
             o.mode = ContactMode::HeelUp;
             o.theta1 = 0.06 + 0.03 * u(9);
