@@ -211,9 +211,7 @@ impl<S: Scalar> PhaseDynamics<S> {
             Some(([acc[1], acc[2], acc[3]], tau1))
         })
     }
-}
 
-impl<S: Scalar> PhaseDynamics<S> {
     /// [`Self::shape_accelerations`] of `[u + lag (act − u), act]`, for the law's own
     /// unsaturated command `u` (whose shape acceleration is the law's `a_b`, with the held
     /// heel's τ1 = `tau1`, or 0 with the heel free or in flight): the forward dynamics are
