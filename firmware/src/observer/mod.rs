@@ -883,12 +883,6 @@ impl Observer {
         Flight::Contact { at, event }
     }
 
-    /// `flight_quadrature` over the whole period, bit for bit, with the start's shape terms
-    /// from the previous step when it ended there, and the end's kept for the next step and
-    /// for θ̇1 at the end sample (`finish`): two evaluations a flight period instead of four
-    /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
-    /// of `flight_period`'s frame, which is live during the impact's.
-    #[inline(never)]
     /// ∫ θ̇1 ds·h over [s_a, s_b] in flight (θ̇1 does not depend on θ1: Simpson's rule, which
     /// is what RK4 reduces to), the start's terms from the sample when it is of that shape,
     /// and the end's left as the sample (a contact's, when `s_b` is one). The three points
@@ -926,6 +920,12 @@ impl Observer {
         row_rate(&t.mf, l, &wb)
     }
 
+    /// `flight_quadrature` over the whole period, bit for bit, with the start's shape terms
+    /// from the previous step when it ended there, and the end's kept for the next step and
+    /// for θ̇1 at the end sample (`finish`): two evaluations a flight period instead of four
+    /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
+    /// of `flight_period`'s frame, which is live during the impact's.
+    #[inline(never)]
     fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
