@@ -924,7 +924,10 @@ impl Observer {
     /// from the previous step when it ended there, and the end's kept for the next step and
     /// for θ̇1 at the end sample (`finish`): two evaluations a flight period instead of four
     /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
-    /// of `flight_period`'s frame, which is live during the impact's.
+    /// of `flight_period`'s frame, which is live during the impact's. Kept beside
+    /// `flight_quadrature(.., (0.0, 1.0), ..)`, which gives the same values: its three points
+    /// in one frame cost 2.5 k cycles a ballistic period less than that one's out-of-line
+    /// points (which its take-off caller needs for the stack).
     #[inline(never)]
     fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
