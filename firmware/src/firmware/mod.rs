@@ -691,13 +691,7 @@ impl Firmware {
                     }
                 }
             }
-            let a = &self.config.actuation;
-            let avail = count as f32 * low;
-            if avail < a.joint_torque_limit {
-                avail
-            } else {
-                a.joint_torque_limit
-            }
+            self.config.actuation.joint_limit(count, low)
         })
     }
 

@@ -101,9 +101,15 @@ impl Actuation {
         } else {
             volts[1]
         };
-        let two = 2.0 * self.stall.at(low);
-        if two < self.joint_torque_limit {
-            two
+        self.joint_limit(2, self.stall.at(low))
+    }
+
+    /// The largest torque of a joint driven by `servos` servos whose weakest has the stall
+    /// torque `lowest_stall` (N·m): min(limit, servos × lowest_stall).
+    pub fn joint_limit(&self, servos: u8, lowest_stall: f32) -> f32 {
+        let avail = servos as f32 * lowest_stall;
+        if avail < self.joint_torque_limit {
+            avail
         } else {
             self.joint_torque_limit
         }
