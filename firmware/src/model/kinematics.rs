@@ -53,29 +53,37 @@ impl<S: Scalar> Model<S> {
             sx -= self.b_over_m[j] * cfg.sin_q[j];
             jx[j] = sx;
         }
-        [jx, self.cm_jacobian_y(cfg)]
-    }
-
-    /// The y row of [`Self::cm_jacobian`].
-    fn cm_jacobian_y(&self, cfg: &Configuration<S>) -> Vec4<S> {
         let mut jy = [S::ZERO; 4];
         let mut sy = S::ZERO;
         for j in (0..4).rev() {
             sy += self.b_over_m[j] * cfg.cos_q[j];
             jy[j] = sy;
         }
-        jy
+        [jx, jy]
     }
 
-    /// The vertical CM velocity alone, `cm_velocity(..)[1]` bit for bit (the liftoff test
-    /// needs only it).
-    pub fn cm_velocity_y(&self, cfg: &Configuration<S>, theta_dot: &Vec4<S>) -> S {
-        let jy = self.cm_jacobian_y(cfg);
-        let mut v = S::ZERO;
-        for k in 0..4 {
-            v += jy[k] * theta_dot[k];
+    /// The CM velocity of a shape at θ1 = 0 ([`Configuration::of_shape`]) moving at θ̇_b:
+    /// [`Self::cm_velocity`] with θ̇1 = 0, as Σ_j b_j q̇_j (−sin q_j, cos q_j) over the links
+    /// the shape moves (17 operations where the Jacobian's form takes 32).
+    pub fn shape_cm_velocity(&self, cfg: &Configuration<S>, omega_b: &[S; 3]) -> Point<S> {
+        let (mut v, mut q_dot) = ([S::ZERO; 2], S::ZERO);
+        for j in 1..4 {
+            q_dot += omega_b[j - 1];
+            let w = self.b_over_m[j] * q_dot;
+            v[0] -= w * cfg.sin_q[j];
+            v[1] += w * cfg.cos_q[j];
         }
         v
+    }
+
+    /// The vertical CM velocity of a shape turned by θ1 about the toe, from the shape's CM
+    /// `r0` and its velocity `v0` at θ1 = 0 ([`Self::center_of_mass`] and
+    /// [`Self::cm_velocity`] of [`Configuration::of_shape`], θ̇1 = 0): y = sin θ1 x0 +
+    /// cos θ1 y0, so ẏ = θ̇1 (cos θ1 x0 − sin θ1 y0) + sin θ1 ẋ0 + cos θ1 ẏ0. One sin/cos
+    /// where the whole configuration takes four (≈ 1.2 k cycles each on the ATmega128).
+    pub fn turned_cm_velocity_y(r0: Point<S>, v0: Point<S>, theta1: S, theta1_dot: S) -> S {
+        let (s1, c1) = theta1.sin_cos();
+        theta1_dot * (c1 * r0[0] - s1 * r0[1]) + s1 * v0[0] + c1 * v0[1]
     }
 
     /// CM velocity relative to the toe, eq. (3).

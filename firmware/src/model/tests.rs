@@ -142,10 +142,18 @@ proptest! {
     }
 
     #[test]
-    fn cm_velocity_y_is_the_y_of_cm_velocity(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0)) {
+    fn the_turned_shape_has_the_vertical_cm_velocity_of_the_configuration(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0)) {
         let m = model();
-        let cfg = Configuration::new(&theta);
-        prop_assert_eq!(m.cm_velocity_y(&cfg, &w), m.cm_velocity(&cfg, &w)[1]);
+        let shape = Configuration::of_shape(&[theta[1], theta[2], theta[3]]);
+        let v0 = m.shape_cm_velocity(&shape, &[w[1], w[2], w[3]]);
+        let v0_jacobian = m.cm_velocity(&shape, &[0.0, w[1], w[2], w[3]]);
+        for k in 0..2 {
+            prop_assert!((v0[k] - v0_jacobian[k]).abs() < 1e-12 * (1.0 + v0[k].abs()));
+        }
+        let r0 = m.center_of_mass(&shape);
+        let got = Model::turned_cm_velocity_y(r0, v0, theta[0], w[0]);
+        let want = m.cm_velocity(&Configuration::new(&theta), &w)[1];
+        prop_assert!((got - want).abs() < 1e-12 * (1.0 + want.abs()), "{got} vs {want}");
     }
 
     #[test]

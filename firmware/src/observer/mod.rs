@@ -295,13 +295,17 @@ impl ShapeTerms {
 }
 
 fn shape_terms(model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
-    let cfg = Configuration::of_shape(theta_b);
+    terms_of(model, &Configuration::of_shape(theta_b), rows)
+}
+
+/// [`shape_terms`] of a shape configuration ([`Configuration::of_shape`]).
+fn terms_of(model: &Model<f32>, cfg: &Configuration<f32>, rows: Rows) -> ShapeTerms {
     let (ms, mf) = match rows {
-        Rows::Stance => (model.stance_first_row(&cfg), [0.0; 4]),
-        Rows::Flight => ([0.0; 4], model.flight_first_row(&cfg)),
-        Rows::Both => model.first_mass_rows(&cfg),
+        Rows::Stance => (model.stance_first_row(cfg), [0.0; 4]),
+        Rows::Flight => ([0.0; 4], model.flight_first_row(cfg)),
+        Rows::Both => model.first_mass_rows(cfg),
     };
-    let [x0, y0] = model.center_of_mass(&cfg);
+    let [x0, y0] = model.center_of_mass(cfg);
     ShapeTerms {
         rows,
         ms,
@@ -309,6 +313,23 @@ fn shape_terms(model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
         x0,
         y0,
     }
+}
+
+/// A stage of the liftoff test made at `s` with the shape CM's velocity there (θ1 = 0), both
+/// from one configuration (out of line: that stays out of `liftoff_period`'s frame, on the
+/// ATmega128's deepest stack path).
+#[inline(never)]
+fn liftoff_stage(model: &Model<f32>, path: &ShapePath, s: f32) -> (Stage, [f32; 2]) {
+    let (tb, wb) = path.at(s);
+    let cfg = Configuration::of_shape(&tb);
+    let v0 = model.shape_cm_velocity(&cfg, &wb);
+    ((terms_of(model, &cfg, Rows::Stance), wb, tb), v0)
+}
+
+/// The shape CM's velocity (θ1 = 0) at a stage.
+#[inline(never)]
+fn shape_cm_velocity(model: &Model<f32>, (_, wb, tb): &Stage) -> [f32; 2] {
+    model.shape_cm_velocity(&Configuration::of_shape(tb), wb)
 }
 
 fn row_rate(row: &Vec4<f32>, momentum: f32, omega: &Shape) -> f32 {
@@ -677,12 +698,22 @@ impl Observer {
         s_b: f32,
         heel_down: bool,
     ) -> (Shape, ShapeTerms) {
-        let end = self.stance_interval_from(model, path, (s_a, s_b), heel_down, None, false);
-        (end.2, end.0)
+        let last = self.stance_stage(model, path, s_b);
+        self.stance_interval_from(model, path, (s_a, s_b), heel_down, None, &last);
+        (last.2, last.0)
     }
 
-    /// [`Self::stance_interval`] with the start stage (the shape terms and the path at s_a)
-    /// given when the previous interval ended there; returns the end stage.
+    /// [`Self::stage`] of the stance row, out of line: its temporaries stay out of the frame
+    /// that holds the stage while the interval runs (the ATmega128's stack).
+    #[inline(never)]
+    fn stance_stage(&self, model: &Model<f32>, path: &ShapePath, s: f32) -> Stage {
+        self.stage(model, path, s, Rows::Stance)
+    }
+
+    /// [`Self::stance_interval`] to the end stage `last` (the shape terms and the path at
+    /// s_b). A given `start` (the stage at s_a) is the liftoff test's: a short sub-interval
+    /// that starts where the previous one ended, whose midpoint's terms are then the mean of
+    /// the ends'.
     fn stance_interval_from(
         &mut self,
         model: &Model<f32>,
@@ -690,14 +721,15 @@ impl Observer {
         (s_a, s_b): (f32, f32),
         heel_down: bool,
         start: Option<&Stage>,
-        mid_from_ends: bool,
-    ) -> Stage {
+        last: &Stage,
+    ) {
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
         // evaluated once and shared with the projections at both ends. A given start is used
-        // where it is (the liftoff test's sub-intervals): each stage held once is ≈ 76 bytes
-        // of this frame, on the ATmega128's deepest stack path.
+        // where it is: each stage held once is ≈ 76 bytes of a frame on the ATmega128's
+        // deepest stack path.
         let s_mid = 0.5 * (s_a + s_b);
+        let mid_from_ends = start.is_some();
         let made;
         let first = match start {
             Some(stage) => stage,
@@ -706,7 +738,6 @@ impl Observer {
                 &made
             }
         };
-        let last = self.stage(model, path, s_b, Rows::Stance);
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
         // again with the exact midpoint when the heel lifts (its θ1, σ are then kept), but
@@ -727,13 +758,13 @@ impl Observer {
         };
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
-        let mut end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
+        let mut end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
         if heel_down && end.0 > eq && !mid_from_ends {
             mid = self.stage(model, path, s_mid, Rows::Stance);
-            end = stance_rk4(model, [first, &mid, &last], h, theta1, sigma);
+            end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
         }
         let (theta1, sigma) = end;
-        let (t, wb, _) = &last;
+        let (t, wb, _) = last;
         if theta1 <= eq {
             self.theta1 = eq;
             self.momentum = constraint_sigma(&t.ms, wb);
@@ -743,7 +774,6 @@ impl Observer {
             self.momentum = sigma;
             self.mode = ContactMode::HeelUp;
         }
-        last
     }
 
     /// A stance period with a liftoff expected: stance over `LIFTOFF_STEPS` sub-intervals;
@@ -756,7 +786,7 @@ impl Observer {
         // Each sub-interval starts where the previous one ended: its start stage and CM
         // velocity are the previous end's (the same values, not recomputed).
         let mut a: Stage = self.stage(model, path, 0.0, Rows::Stance);
-        let mut vy_a = self.stance_cm_velocity_y(model, &a);
+        let mut vy_a = self.stance_cm_velocity_y(&a, &shape_cm_velocity(model, &a));
         for k in 0..LIFTOFF_STEPS {
             let (s_a, s_b) = (
                 k as f32 / LIFTOFF_STEPS as f32,
@@ -765,8 +795,9 @@ impl Observer {
             // What stance_interval changes, for the rollback.
             let before = (self.theta1, self.momentum, self.mode);
             let heel_down = self.mode == ContactMode::HeelDown;
-            let b = self.stance_interval_from(model, path, (s_a, s_b), heel_down, Some(&a), true);
-            let vy_b = self.stance_cm_velocity_y(model, &b);
+            let (b, v0_b) = liftoff_stage(model, path, s_b);
+            self.stance_interval_from(model, path, (s_a, s_b), heel_down, Some(&a), &b);
+            let vy_b = self.stance_cm_velocity_y(&b, &v0_b);
             if (vy_b - vy_a) / dt < -g {
                 (self.theta1, self.momentum, self.mode) = before;
                 self.take_off_at(model, path, s_a, &a);
@@ -791,17 +822,17 @@ impl Observer {
         self.flight_time = (1.0 - s_a) * path.h;
     }
 
-    /// The CM's vertical velocity with the toe pinned, from the stance estimate at a sample
-    /// (θ̇1 from the sample's shape terms, as [`Self::rate`] would compute them).
-    fn stance_cm_velocity_y(&self, model: &Model<f32>, at: &Stage) -> f32 {
-        let (t, omega_b, theta_b) = at;
+    /// The CM's vertical velocity with the toe pinned, from the stance estimate at a stage
+    /// (θ̇1 from its shape terms, as [`Self::rate`] would compute them) and the shape CM's
+    /// velocity `v0` there ([`Model::turned_cm_velocity_y`]).
+    fn stance_cm_velocity_y(&self, at: &Stage, v0: &[f32; 2]) -> f32 {
+        let (t, omega_b, _) = at;
+        // The liftoff test runs in the stance modes only: the heel down holds θ1.
         let theta1_dot = match self.mode {
             ContactMode::HeelUp => row_rate(&t.ms, self.momentum, omega_b),
-            _ => self.rate(model, theta_b, omega_b),
+            _ => 0.0,
         };
-        let theta = [self.theta1, theta_b[0], theta_b[1], theta_b[2]];
-        let cfg = Configuration::new(&theta);
-        model.cm_velocity_y(&cfg, &[theta1_dot, omega_b[0], omega_b[1], omega_b[2]])
+        Model::turned_cm_velocity_y([t.x0, t.y0], *v0, self.theta1, theta1_dot)
     }
 
     /// A flight period up to the touchdown (toe or heel) located inside it, if any: the impact

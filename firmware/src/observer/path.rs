@@ -129,15 +129,58 @@ fn hermite_at(
 }
 
 /// The weights of [`hermite_at`]: (h01, h10·h, h11·h) for the angle, (d01/h, d10, d11) for
-/// the rate. At s = ½, every RK4 and Simpson midpoint, they are 0.5, ±h/8, 1.5/h and −¼,
-/// which the general form gives there exactly (its sums of powers of ½ are exact): taken
-/// directly, without its ~20 operations (~1.7 k cycles on the ATmega128).
+/// the rate. Every RK4 and Simpson midpoint is at ½: there they are 0.5, ±h/8, 1.5/h and −¼.
+/// The liftoff test's sub-intervals end and have their midpoints at eighths: at s = k/8 the
+/// polynomials in s are integers in k over 512 or 64, exact in f32, so they are made from k
+/// ([`eighth_weights`]). Both equal the general form's values bit for bit without its ~20
+/// float operations (~1.7 k cycles on the ATmega128; a table would sit in its RAM).
 fn hermite_weights(h: f32, s: f32) -> [f32; 6] {
-    let span = h > 0.0;
-    if s == 0.5 && span {
+    if s == 0.5 && h > 0.0 {
         let e = 0.125 * h;
         return [0.5, e, -e, 1.5 / h, -0.25, -0.25];
     }
+    match eighths(s) {
+        Some(k) if h > 0.0 => {
+            let w = eighth_weights(k);
+            [w[0], w[1] * h, w[2] * h, w[3] / h, w[4], w[5]]
+        }
+        _ => general_weights(h, s),
+    }
+}
+
+/// k when s = k/8 exactly, 1 ≤ k ≤ 7, from the bits of s (s = m·2^(e−150), m with its
+/// implicit bit; no float compare calls on the ATmega128).
+fn eighths(s: f32) -> Option<i16> {
+    let bits = s.to_bits();
+    let e = bits >> 23; // with the sign bit: a negative s is out of range
+    if !(124..=126).contains(&e) {
+        return None;
+    }
+    // s·8 = m·2^(e−147): k is m shifted right by 147 − e (21 … 23) when no bit is lost.
+    let (m, shift) = ((bits & 0x007F_FFFF) | 0x0080_0000, 147 - e);
+    (m & ((1 << shift) - 1) == 0).then_some((m >> shift) as i16)
+}
+
+/// h01, h10/h, h11/h, d01·h, d10, d11 at s = k/8: 3s² − 2s³, s³ − 2s² + s, s³ − s²,
+/// 6s − 6s², 3s² − 4s + 1, 3s² − 2s with the powers of k over 512 (s³) or 64 (s²),
+/// each numerator converted and scaled by its power of two in the exponent (exact; none of
+/// them is 0 for 1 ≤ k ≤ 7).
+fn eighth_weights(k: i16) -> [f32; 6] {
+    let (k2, k3) = (k * k, k * k * k);
+    let over = |n: i16, log2: u32| f32::from_bits((n as f32).to_bits() - (log2 << 23));
+    [
+        over(24 * k2 - 2 * k3, 9),
+        over(k3 - 16 * k2 + 64 * k, 9),
+        over(k3 - 8 * k2, 9),
+        over(48 * k - 6 * k2, 6),
+        over(3 * k2 - 32 * k + 64, 6),
+        over(3 * k2 - 16 * k, 6),
+    ]
+}
+
+/// [`hermite_weights`] at any s, from the polynomials in s.
+fn general_weights(h: f32, s: f32) -> [f32; 6] {
+    let span = h > 0.0;
     let s2 = s * s;
     let s3 = s2 * s;
     let h01 = 3.0 * s2 - 2.0 * s3;
@@ -155,6 +198,39 @@ fn hermite_weights(h: f32, s: f32) -> [f32; 6] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The eighths' table gives the general form's weights bit for bit (for the liftoff
+    /// test's sub-intervals, the RK4 and Simpson midpoints), and only at eighths.
+    #[test]
+    fn the_weights_at_eighths_are_the_general_forms() {
+        for h in [0.01f32, 0.0093, 0.0137, 0.0025, 1.0] {
+            for k in 1..8 {
+                let s = k as f32 / 8.0;
+                assert_eq!(
+                    hermite_weights(h, s).map(f32::to_bits),
+                    general_weights(h, s).map(f32::to_bits),
+                    "h {h}, s {s}"
+                );
+            }
+        }
+        // Only there: k from the bits of exactly k/8.
+        for s in [
+            0.0f32,
+            1.0,
+            -0.25,
+            0.1,
+            0.126,
+            0.375 + 1e-7,
+            0.9,
+            1.125,
+            f32::NAN,
+        ] {
+            assert_eq!(eighths(s), None, "{s}");
+        }
+        for k in 1..8 {
+            assert_eq!(eighths(k as f32 / 8.0), Some(k), "{k}");
+        }
+    }
 
     /// The textbook cubic Hermite basis in f64.
     fn reference(h: f64, a: f64, wa: f64, b: f64, wb: f64, s: f64) -> (f64, f64) {

@@ -411,7 +411,9 @@ fn a_quarter_period_with_the_mean_midpoint_terms_is_the_exact_one() {
             let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
             start(&mut o);
             let (theta1_a, sigma_a) = (o.theta1, o.momentum);
-            o.stance_interval_from(&m, &path, (s_a, s_b), false, None, mean);
+            let last = o.stage(&m, &path, s_b, Rows::Stance);
+            let first = mean.then(|| o.stage(&m, &path, s_a, Rows::Stance));
+            o.stance_interval_from(&m, &path, (s_a, s_b), false, first.as_ref(), &last);
             (o.mode, o.theta1 - theta1_a, o.momentum - sigma_a)
         };
         let (mode_exact, dth_exact, dsg_exact) = run(false);
