@@ -199,7 +199,7 @@ fn kernels_q18(a: u32) -> (i32, u32) {
 
 /// v·2⁻ⁿ as f32: the conversion is exact (|v| < 2²⁴) and the scale moves the exponent.
 #[inline(always)]
-fn from_fixed(v: i32, n: u32) -> f32 {
+pub(crate) fn from_fixed(v: i32, n: u32) -> f32 {
     let f = v as f32;
     if v == 0 {
         f

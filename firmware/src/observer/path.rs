@@ -8,6 +8,7 @@
 //! sample's rates are post-impact), after it θ_b runs linearly to the end sample.
 
 use crate::joints::JOINT_COUNT;
+use crate::model::trig::from_fixed;
 
 type Shape = [f32; JOINT_COUNT];
 
@@ -163,11 +164,10 @@ fn eighths(s: f32) -> Option<i16> {
 
 /// h01, h10/h, h11/h, d01·h, d10, d11 at s = k/8: 3s² − 2s³, s³ − 2s² + s, s³ − s²,
 /// 6s − 6s², 3s² − 4s + 1, 3s² − 2s with the powers of k over 512 (s³) or 64 (s²),
-/// each numerator converted and scaled by its power of two in the exponent (exact; none of
-/// them is 0 for 1 ≤ k ≤ 7).
+/// each numerator converted and scaled by its power of two in the exponent (exact).
 fn eighth_weights(k: i16) -> [f32; 6] {
     let (k2, k3) = (k * k, k * k * k);
-    let over = |n: i16, log2: u32| f32::from_bits((n as f32).to_bits() - (log2 << 23));
+    let over = |n: i16, log2: u32| from_fixed(n as i32, log2);
     [
         over(24 * k2 - 2 * k3, 9),
         over(k3 - 16 * k2 + 64 * k, 9),
