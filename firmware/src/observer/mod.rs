@@ -84,9 +84,14 @@ impl Default for ObserverConfig {
     }
 }
 
-/// Sub-intervals of a period in which a liftoff is looked for (2.5 ms at 100 Hz: the servo
-/// lag of 2–6 ms, Section VI-C, puts the liftoff a few ms after the switch to the flight gait).
-const LIFTOFF_STEPS: usize = 4;
+/// How a stance interval's RK4 midpoint terms are made: at the path's midpoint, or as the
+/// mean of the end stages' (a quarter period of the liftoff test: within 1e-4 rad of θ1,
+/// tested; over half a period 7e-4, so halves take the exact ones).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Midpoint {
+    Exact,
+    MeanOfEnds,
+}
 
 /// Something the observer saw happen during the period.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -315,15 +320,15 @@ fn terms_of(model: &Model<f32>, cfg: &Configuration<f32>, rows: Rows) -> ShapeTe
     }
 }
 
-/// A stage of the liftoff test made at `s` with the shape CM's velocity there (θ1 = 0), both
-/// from one configuration (out of line: that stays out of `liftoff_period`'s frame, on the
+/// A stage of the liftoff test made at `s` into `out`, and the shape CM's velocity there
+/// (θ1 = 0), both from one configuration (out of line: that stays out of `liftoff_period`'s frame, on the
 /// ATmega128's deepest stack path).
 #[inline(never)]
-fn liftoff_stage(model: &Model<f32>, path: &ShapePath, s: f32) -> (Stage, [f32; 2]) {
+fn liftoff_stage(model: &Model<f32>, path: &ShapePath, s: f32, out: &mut Stage) -> [f32; 2] {
     let (tb, wb) = path.at(s);
     let cfg = Configuration::of_shape(&tb);
-    let v0 = model.shape_cm_velocity(&cfg, &wb);
-    ((terms_of(model, &cfg, Rows::Stance), wb, tb), v0)
+    *out = (terms_of(model, &cfg, Rows::Stance), wb, tb);
+    model.shape_cm_velocity(&cfg, &wb)
 }
 
 /// The shape CM's velocity (θ1 = 0) at a stage.
@@ -473,8 +478,7 @@ impl Observer {
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp => {
-                let heel_down = self.mode == ContactMode::HeelDown;
-                end = Some(self.stance_interval(model, &path, 0.0, 1.0, heel_down));
+                end = Some(self.stance_interval(model, &path, 0.0, 1.0));
                 ObserverEvent::None
             }
             ContactMode::Flight => {
@@ -689,17 +693,17 @@ impl Observer {
         self.clamped = clamped;
     }
 
-    /// Toe-pinned dynamics over [s_a, s_b] with the heel projection at the end.
+    /// Toe-pinned dynamics over [s_a, s_b] from the current mode (the heel down or up) with
+    /// the heel projection at the end.
     fn stance_interval(
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
         s_a: f32,
         s_b: f32,
-        heel_down: bool,
     ) -> (Shape, ShapeTerms) {
         let last = self.stance_stage(model, path, s_b);
-        self.stance_interval_from(model, path, (s_a, s_b), heel_down, None, &last);
+        self.stance_interval_from(model, path, (s_a, s_b), None, &last, Midpoint::Exact);
         (last.2, last.0)
     }
 
@@ -711,25 +715,25 @@ impl Observer {
     }
 
     /// [`Self::stance_interval`] to the end stage `last` (the shape terms and the path at
-    /// s_b). A given `start` (the stage at s_a) is the liftoff test's: a short sub-interval
-    /// that starts where the previous one ended, whose midpoint's terms are then the mean of
-    /// the ends'.
+    /// s_b), from the stage at s_a when it is given (the liftoff test's sub-intervals, each
+    /// starting where the previous one ended).
     fn stance_interval_from(
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
         (s_a, s_b): (f32, f32),
-        heel_down: bool,
         start: Option<&Stage>,
         last: &Stage,
+        midpoint: Midpoint,
     ) {
+        let heel_down = self.mode == ContactMode::HeelDown;
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
         // evaluated once and shared with the projections at both ends. A given start is used
         // where it is: each stage held once is ≈ 76 bytes of a frame on the ATmega128's
         // deepest stack path.
         let s_mid = 0.5 * (s_a + s_b);
-        let mid_from_ends = start.is_some();
+        let mid_from_ends = midpoint == Midpoint::MeanOfEnds;
         let made;
         let first = match start {
             Some(stage) => stage,
@@ -741,7 +745,7 @@ impl Observer {
         // From the heel down, the end is projected back onto the contact unless the heel
         // lifts: the mean of the end terms is enough to tell, and the interval is integrated
         // again with the exact midpoint when the heel lifts (its θ1, σ are then kept), but
-        // for short sub-intervals (`mid_from_ends`), where the mean is kept.
+        // for a quarter period (`Midpoint::MeanOfEnds`), where the mean is kept.
         let mut mid = if heel_down {
             let (tb, wb) = path.at(s_mid);
             let (t, wb0, _) = first;
@@ -749,8 +753,8 @@ impl Observer {
             sigma = constraint_sigma(&t.ms, wb0);
             (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else if mid_from_ends {
-            // Short sub-intervals (the liftoff test's quarter periods): the midpoint's terms
-            // as the mean of the ends', its θ_b and θ̇_b from the path.
+            // A quarter period (the liftoff test's): the midpoint's terms as the mean of the
+            // ends', its θ_b and θ̇_b from the path.
             let (tb, wb) = path.at(s_mid);
             (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else {
@@ -776,35 +780,61 @@ impl Observer {
         }
     }
 
-    /// A stance period with a liftoff expected: stance over `LIFTOFF_STEPS` sub-intervals;
-    /// in the first one over which the pinned-toe CM's vertical velocity falls faster than
-    /// g (the toe would have to pull), the flight starts at its beginning.
+    /// A stance period with a liftoff expected: stance over its halves; in the first one over
+    /// which the pinned-toe CM's vertical velocity falls faster than g (the toe would have to
+    /// pull), the flight starts at the beginning of its first quarter if that quarter fails
+    /// too, else at the quarter's end (then the second quarter's fall is the faster one).
+    /// The liftoff is located to a quarter period (2.5 ms at 100 Hz: the servo lag of 2–6 ms,
+    /// Section VI-C, puts it a few ms after the switch to the flight gait) as by four
+    /// quarters, for two or three sub-intervals' integrations instead of four
+    /// (docs/firmware.md §10, round 10).
     #[inline(never)] // its stages stay out of the other modes' frames
     fn liftoff_period(&mut self, model: &Model<f32>, path: &ShapePath) {
-        let g = model.params.gravity;
-        let dt = path.h / LIFTOFF_STEPS as f32;
-        // Each sub-interval starts where the previous one ended: its start stage and CM
-        // velocity are the previous end's (the same values, not recomputed).
+        // Each half starts where the previous one ended: its start stage and CM velocity are
+        // the previous end's (the same values, not recomputed). The end stage is written in
+        // place (a returned stage is a 76-byte copy on the ATmega128's deepest stack path).
         let mut a: Stage = self.stage(model, path, 0.0, Rows::Stance);
+        let mut b: Stage = a;
         let mut vy_a = self.stance_cm_velocity_y(&a, &shape_cm_velocity(model, &a));
-        for k in 0..LIFTOFF_STEPS {
-            let (s_a, s_b) = (
-                k as f32 / LIFTOFF_STEPS as f32,
-                (k + 1) as f32 / LIFTOFF_STEPS as f32,
-            );
-            // What stance_interval changes, for the rollback.
-            let before = (self.theta1, self.momentum, self.mode);
-            let heel_down = self.mode == ContactMode::HeelDown;
-            let (b, v0_b) = liftoff_stage(model, path, s_b);
-            self.stance_interval_from(model, path, (s_a, s_b), heel_down, Some(&a), &b);
-            let vy_b = self.stance_cm_velocity_y(&b, &v0_b);
-            if (vy_b - vy_a) / dt < -g {
-                (self.theta1, self.momentum, self.mode) = before;
-                self.take_off_at(model, path, s_a, &a);
-                return;
+        for s_a in [0.0, 0.5] {
+            let half = (s_a, s_a + 0.5);
+            match self.liftoff_interval(model, path, half, (&a, vy_a), &mut b, Midpoint::Exact) {
+                Some(vy_b) => (a, vy_a) = (b, vy_b),
+                None => {
+                    let quarter = (s_a, s_a + 0.25);
+                    let mean = Midpoint::MeanOfEnds;
+                    match self.liftoff_interval(model, path, quarter, (&a, vy_a), &mut b, mean) {
+                        Some(_) => self.take_off_at(model, path, quarter.1, &b),
+                        None => self.take_off_at(model, path, s_a, &a),
+                    }
+                    return;
+                }
             }
-            (a, vy_a) = (b, vy_b);
         }
+    }
+
+    /// Stance over [s_a, s_b] from the stage `a` with its CM vertical velocity: the end stage
+    /// written into `b`, and the end's CM velocity, or `None` (and the state as it was) when
+    /// the pinned toe would have to pull over the interval.
+    #[inline(never)]
+    fn liftoff_interval(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        (s_a, s_b): (f32, f32),
+        (a, vy_a): (&Stage, f32),
+        b: &mut Stage,
+        midpoint: Midpoint,
+    ) -> Option<f32> {
+        let before = (self.theta1, self.momentum, self.mode);
+        let v0_b = liftoff_stage(model, path, s_b, b);
+        self.stance_interval_from(model, path, (s_a, s_b), Some(a), b, midpoint);
+        let vy_b = self.stance_cm_velocity_y(b, &v0_b);
+        if (vy_b - vy_a) / ((s_b - s_a) * path.h) < -model.params.gravity {
+            (self.theta1, self.momentum, self.mode) = before;
+            return None;
+        }
+        Some(vy_b)
     }
 
     /// The flight from `s_a` (the stage `at`) to the period's end.
@@ -1031,8 +1061,7 @@ impl Observer {
                 toe => toe,
             },
             _ => {
-                let heel_down = self.mode == ContactMode::HeelDown;
-                self.stance_interval(model, &post, at, 1.0, heel_down);
+                self.stance_interval(model, &post, at, 1.0);
                 event
             }
         }
@@ -1072,8 +1101,7 @@ impl Observer {
     /// end stage, which it returns, stays out of [`Self::heel_interval`]'s frame.
     #[inline(never)]
     fn stance_rest(&mut self, model: &Model<f32>, path: &ShapePath, s_a: f32, s_b: f32) {
-        let heel_down = self.mode == ContactMode::HeelDown;
-        self.stance_interval(model, path, s_a, s_b, heel_down);
+        self.stance_interval(model, path, s_a, s_b);
     }
 
     /// The toe strikes inside a heel-contact interval [s_a, s_b] whose end has θ1 = `theta1_b`

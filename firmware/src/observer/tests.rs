@@ -364,7 +364,7 @@ fn the_heel_down_interval_equals_the_exact_midpoint_one() {
         let h = 0.01;
         let (theta0, path) = jump_sized_path(k);
         let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
-        o.stance_interval(&m, &path, 0.0, 1.0, true);
+        o.stance_interval(&m, &path, 0.0, 1.0);
         // The exact-midpoint reference.
         let stage = |s: f32| {
             let (tb, wb) = path.at(s);
@@ -388,47 +388,55 @@ fn the_heel_down_interval_equals_the_exact_midpoint_one() {
     assert!(lifted > 100 && held > 100, "lifted {lifted}, held {held}");
 }
 
-/// The liftoff test's quarter-period sub-intervals take the midpoint's terms as the mean of
-/// the ends' (`mid_from_ends`): over jump-sized heel-up motion (rates to 15 rad/s), each
-/// sub-interval's θ1 stays within 2e-4 rad of the exact-midpoint RK4's and its change of σ
-/// within 2 % (measured: 8.5e-5 rad, 0.65 %). A whole 10 ms period is off by far more (θ1
-/// by 8e-4 rad in `the_heel_down_interval_equals_the_exact_midpoint_one`'s first case), so
+/// The liftoff test's refining quarter period takes the midpoint's terms as the mean of the
+/// ends' (`Midpoint::MeanOfEnds`): over jump-sized heel-up motion (rates to 15 rad/s), its θ1
+/// stays within 2e-4 rad of the exact-midpoint RK4's and its change of σ within 2 %
+/// (measured: 9.7e-5 rad, 0.68 %). Over half a period the same is 7.3e-4 rad and 3.6 %
+/// (measured with (0, 0.5) here), and a whole period's is 8e-4 rad
+/// (`the_heel_down_interval_equals_the_exact_midpoint_one`'s first case), so the halves and
 /// whole periods keep the exact midpoint.
 #[test]
 fn a_quarter_period_with_the_mean_midpoint_terms_is_the_exact_one() {
     let m = model();
-    let (mut worst_theta1, mut worst_sigma, mut cases) = (0.0f32, 0.0f32, 0);
-    for k in 0..2000u32 {
-        let u = |i: u32| unit(k, i);
-        let (theta0, path) = jump_sized_path(k);
-        let start = |o: &mut Observer| {
-            o.mode = ContactMode::HeelUp;
-            o.theta1 = 0.06 + 0.03 * u(9);
-            o.momentum = 0.5 * u(10);
-        };
-        let (s_a, s_b) = (0.25, 0.5);
-        let run = |mean: bool| {
-            let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
-            start(&mut o);
-            let (theta1_a, sigma_a) = (o.theta1, o.momentum);
-            let last = o.stage(&m, &path, s_b, Rows::Stance);
-            let first = mean.then(|| o.stage(&m, &path, s_a, Rows::Stance));
-            o.stance_interval_from(&m, &path, (s_a, s_b), false, first.as_ref(), &last);
-            (o.mode, o.theta1 - theta1_a, o.momentum - sigma_a)
-        };
-        let (mode_exact, dth_exact, dsg_exact) = run(false);
-        let (mode_mean, dth_mean, dsg_mean) = run(true);
-        if mode_exact != ContactMode::HeelUp || mode_mean != ContactMode::HeelUp {
-            continue;
+    // The quarters a failing half refines to: its first, of either half.
+    for (s_a, s_b) in [(0.0, 0.25), (0.5, 0.75)] {
+        let (mut worst_theta1, mut worst_sigma, mut cases) = (0.0f32, 0.0f32, 0);
+        for k in 0..2000u32 {
+            let u = |i: u32| unit(k, i);
+            let (theta0, path) = jump_sized_path(k);
+            let start = |o: &mut Observer| {
+                o.mode = ContactMode::HeelUp;
+                o.theta1 = 0.06 + 0.03 * u(9);
+                o.momentum = 0.5 * u(10);
+            };
+            let run = |mean: bool| {
+                let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
+                start(&mut o);
+                let (theta1_a, sigma_a) = (o.theta1, o.momentum);
+                let last = o.stage(&m, &path, s_b, Rows::Stance);
+                let first = mean.then(|| o.stage(&m, &path, s_a, Rows::Stance));
+                let midpoint = if mean {
+                    Midpoint::MeanOfEnds
+                } else {
+                    Midpoint::Exact
+                };
+                o.stance_interval_from(&m, &path, (s_a, s_b), first.as_ref(), &last, midpoint);
+                (o.mode, o.theta1 - theta1_a, o.momentum - sigma_a)
+            };
+            let (mode_exact, dth_exact, dsg_exact) = run(false);
+            let (mode_mean, dth_mean, dsg_mean) = run(true);
+            if mode_exact != ContactMode::HeelUp || mode_mean != ContactMode::HeelUp {
+                continue;
+            }
+            worst_theta1 = worst_theta1.max((dth_mean - dth_exact).abs());
+            worst_sigma = worst_sigma.max((dsg_mean - dsg_exact).abs() / dsg_exact.abs().max(1e-3));
+            cases += 1;
         }
-        worst_theta1 = worst_theta1.max((dth_mean - dth_exact).abs());
-        worst_sigma = worst_sigma.max((dsg_mean - dsg_exact).abs() / dsg_exact.abs().max(1e-3));
-        cases += 1;
+        std::eprintln!(
+            "[{s_a}, {s_b}] of a period, mean midpoint terms: worst θ1 error {worst_theta1:e} \
+             rad, relative error of the change in σ {worst_sigma:e}, over {cases} cases"
+        );
+        assert!(cases > 500, "{cases}");
+        assert!(worst_theta1 < 2e-4 && worst_sigma < 0.02, "[{s_a}, {s_b}]");
     }
-    std::eprintln!(
-        "quarter period, mean midpoint terms: worst θ1 error {worst_theta1:e} rad, relative \
-         error of the change in σ {worst_sigma:e}, over {cases} cases"
-    );
-    assert!(cases > 500, "{cases}");
-    assert!(worst_theta1 < 2e-4 && worst_sigma < 0.02);
 }
