@@ -45,8 +45,18 @@ pub fn required_tools(tools: &[&str]) -> bool {
 /// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
 /// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
 pub fn stack_margin(stdout: &str) -> Option<i64> {
+    margin_of(stdout, "stack peak ")
+}
+
+/// The margin of the stack peak within the periods' compute parts alone, start-up excluded:
+/// the "margin N" of tools/simavr/cycles.c's "period stack peak …" line.
+pub fn period_stack_margin(stdout: &str) -> Option<i64> {
+    margin_of(stdout, "period stack peak ")
+}
+
+fn margin_of(stdout: &str, line: &str) -> Option<i64> {
     stdout.lines().find_map(|l| {
-        let rest = l.strip_prefix("stack peak ")?.split("margin ").nth(1)?;
+        let rest = l.strip_prefix(line)?.split("margin ").nth(1)?;
         let end = rest
             .find(|c: char| !(c.is_ascii_digit() || c == '-'))
             .unwrap_or(rest.len());

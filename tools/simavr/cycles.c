@@ -1,8 +1,9 @@
 /* Counts ATmega128 cycles between the rising and falling edges of the firmware's timing pin
  * (PB5), as one would scope it on the board. Usage: cycles FIRMWARE.elf [PERIODS]
  * Prints one line per measured period ("cycles N"), the stack peak (lowest SP over the run,
- * every instruction stepped) against the static RAM, firmware restarts (PC back at 0: a
- * stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
+ * every instruction stepped) against the static RAM, the peak within the periods' compute
+ * parts alone (the pin high: start-up excluded, for images whose start-up differs from the
+ * product's), firmware restarts (PC back at 0: a stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
  * environment, the telemetry USART's bytes go to FILE (and not to stdout): two builds that must
  * compute the same are then compared byte for byte (docs/firmware.md §10). */
 #include <stdio.h>
@@ -69,8 +70,12 @@ int main(int argc, char **argv) {
     struct stack_track st = {0};
     st.min_sp = 0xFFFF;
     unsigned long restarts = 0;
+    uint16_t period_min_sp = 0xFFFF;
     while (count < wanted && avr->cycle < limit) {
         int state = stack_step(avr, &st);
+        uint16_t sp = stack_pointer(avr);
+        if (high && !st.sp_split && sp < period_min_sp)
+            period_min_sp = sp;
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "firmware stopped (state %d) after %lu periods\n", state, count);
             break;
@@ -95,6 +100,8 @@ int main(int argc, char **argv) {
            static_end - 0x100 + avr->ramend - st.min_sp, avr->ramend - 0xFF,
            (long)st.min_sp - static_end, restarts);
     print_peak_path(avr, &st, stdout);
+    printf("period stack peak %u bytes (SP 0x%x), margin %ld\n", avr->ramend - period_min_sp,
+           period_min_sp, (long)period_min_sp - static_end);
     printf("periods %lu min %llu median %llu max %llu\n", count, (unsigned long long)samples[0],
            (unsigned long long)samples[count / 2], (unsigned long long)samples[count - 1]);
     return 0;

@@ -246,28 +246,37 @@ impl<S: Scalar> PhaseDynamics<S> {
             d_tau1 += m[0][j + 1] * y[j + 1];
         }
         // A held heel that would pull for torques x lifts: θ̈ from the full M with τ1 = 0,
-        // factored once for both (as `shape_accelerations` does).
-        let mut full: Option<Option<linalg::Ldl4<S>>> = None;
-        let mut at = |w: S, x: &[S; 3]| -> Prediction<S> {
-            let acc = core::array::from_fn(|j| a_b[j] + w * y[j + 1]);
-            let needed = tau1 + w * d_tau1;
-            if !held || needed >= S::ZERO {
-                return Some((acc, if held { needed } else { tau1 }));
-            }
-            let rhs = [
-                -self.bias[0],
-                x[0] - self.bias[1],
-                x[1] - self.bias[2],
-                x[2] - self.bias[3],
-            ];
-            let acc = full
-                .get_or_insert_with(|| linalg::Ldl4::factor(m))
-                .as_ref()?
-                .solve(&rhs);
-            Some(([acc[1], acc[2], acc[3]], S::ZERO))
-        };
+        // factored once for both (as `shape_accelerations` does), here rather than in a
+        // closure: a frame fewer on the ATmega128's deepest stack path.
         let applied: [S; 3] = core::array::from_fn(|j| u[j] + (act[j] - u[j]) * lag);
-        Some([at(lag, &applied), at(S::ONE, act)])
+        let near = |w: S| -> Prediction<S> {
+            let needed = tau1 + w * d_tau1;
+            (!held || needed >= S::ZERO).then(|| {
+                let acc = core::array::from_fn(|j| a_b[j] + w * y[j + 1]);
+                (acc, if held { needed } else { tau1 })
+            })
+        };
+        let mut out = [near(lag), near(S::ONE)];
+        if out[0].is_none() || out[1].is_none() {
+            let full = linalg::Ldl4::factor(m);
+            let lifted = |x: &[S; 3]| -> Prediction<S> {
+                let rhs = [
+                    -self.bias[0],
+                    x[0] - self.bias[1],
+                    x[1] - self.bias[2],
+                    x[2] - self.bias[3],
+                ];
+                let acc = full.as_ref()?.solve(&rhs);
+                Some(([acc[1], acc[2], acc[3]], S::ZERO))
+            };
+            if out[0].is_none() {
+                out[0] = lifted(&applied);
+            }
+            if out[1].is_none() {
+                out[1] = lifted(act);
+            }
+        }
+        Some(out)
     }
 }
 
