@@ -877,9 +877,12 @@ impl Observer {
         // they are of that shape (≈ 6 k cycles each on the ATmega128).
         let cm2_0 = self.two_link_cm(model, &input.theta0);
         let (toe0, heel0) = foot_heights(model, self.theta1, cm2_0, self.cm[1]);
-        let theta1_end = self.theta1 + self.flight_span(model, path, l);
+        // The span's end terms become the sample if no contact is in the period; with one, the
+        // quadrature to it starts from the sample, the start's terms (one evaluation fewer).
+        let (span, end_terms) = self.flight_span(model, path, l);
+        let theta1_end = self.theta1 + span;
         let (cm_end, v_end) = ballistic(model, self.cm, self.cm_velocity, h);
-        let cm2_1 = self.two_link_cm(model, &input.theta1);
+        let cm2_1 = [end_terms.x0, end_terms.y0];
         let (toe1, heel1) = foot_heights(model, theta1_end, cm2_1, cm_end[1]);
         let crossing = |a: f32, b: f32| -> Option<f32> {
             if a > 0.0 && b <= 0.0 {
@@ -907,6 +910,7 @@ impl Observer {
             }
         };
         let Some((at, toe_first)) = contact else {
+            self.sample = Sample::Terms(input.theta1, end_terms);
             self.theta1 = theta1_end;
             self.cm = cm_end;
             self.cm_velocity = v_end;
@@ -982,15 +986,16 @@ impl Observer {
     }
 
     /// `flight_quadrature` over the whole period, bit for bit, with the start's shape terms
-    /// from the previous step when it ended there, and the end's kept for the next step and
-    /// for θ̇1 at the end sample (`finish`): two evaluations a flight period instead of four
+    /// from the previous step when it ended there, and the end's returned (the caller keeps
+    /// them for the next step and for θ̇1 at the end sample, `finish`, unless a contact in the
+    /// period needs the start's): two evaluations a flight period instead of four
     /// (a ballistic period −24 k cycles on the ATmega128). Out of line: its stages stay out
     /// of `flight_period`'s frame, which is live during the impact's. Kept beside
     /// `flight_quadrature(.., (0.0, 1.0), ..)`, which gives the same values: its three points
     /// in one frame cost 2.5 k cycles a ballistic period less than that one's out-of-line
     /// points (which its take-off caller needs for the stack).
     #[inline(never)]
-    fn flight_span(&mut self, model: &Model<f32>, path: &ShapePath, l: f32) -> f32 {
+    fn flight_span(&self, model: &Model<f32>, path: &ShapePath, l: f32) -> (f32, ShapeTerms) {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
         let (tb_e, wb_e) = path.at(1.0);
@@ -998,8 +1003,7 @@ impl Observer {
         let f0 = row_rate(&t0.mf, l, &wb0);
         let fm = row_rate(&shape_terms(model, &tb_m, Rows::Flight).mf, l, &wb_m);
         let f1 = row_rate(&t_e.mf, l, &wb_e);
-        self.sample = Sample::Terms(tb_e, t_e);
-        simpson(path.h, f0, fm, f1)
+        (simpson(path.h, f0, fm, f1), t_e)
     }
 
     /// The two-link CM (29) at θ_b: the sample's shape terms when they are of θ_b (made by the
