@@ -114,7 +114,8 @@ struct LawResult {
 }
 
 /// The first-order lag's factors over a nominal period, kept while the time constant and the
-/// period stay (an `expf` is ~7 k cycles on the ATmega128).
+/// period stay (a period whose interval is not the nominal one remakes its step: ≈ 3.7 k
+/// cycles on the ATmega128, the divide and libm's `expf`; docs/firmware.md §10, round 10).
 #[derive(Clone, Copy, Debug)]
 struct ActuatorLag {
     tau: f32,
