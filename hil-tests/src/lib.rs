@@ -48,10 +48,16 @@ pub fn stack_margin(stdout: &str) -> Option<i64> {
     margin_of(stdout, "stack peak ")
 }
 
-/// The margin of the stack peak within the periods' compute parts alone, start-up excluded:
-/// the "margin N" of tools/simavr/cycles.c's "period stack peak …" line.
-pub fn period_stack_margin(stdout: &str) -> Option<i64> {
-    margin_of(stdout, "period stack peak ")
+/// The number after `key` on the driver's first line that starts with `line` (the bytes of
+/// "period stack peak N bytes", "period entry N bytes below RAMEND", "static RAM N bytes"
+/// on the "stack peak …" line; tools/simavr/cycles.c and mil.c).
+pub fn number_after(stdout: &str, line: &str, key: &str) -> Option<i64> {
+    let l = stdout.lines().find(|l| l.starts_with(line))?;
+    let rest = l.split(key).nth(1)?;
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || c == '-'))
+        .unwrap_or(rest.len());
+    rest[..end].parse().ok()
 }
 
 fn margin_of(stdout: &str, line: &str) -> Option<i64> {

@@ -18,14 +18,10 @@ use brail_firmware::telemetry::{decode, RECORD_LEN};
 
 /// A period's bytes from the image: the record, then its fields' f32 bits.
 const STRIDE: usize = RECORD_LEN + synthetic::EXACT_LEN;
-use brail_hil_tests::{period_stack_margin, required, stack_margin, workspace_root as root};
+use brail_hil_tests::{required, stack_margin, workspace_root as root};
 use std::process::Command;
 
 const PERIODS: u16 = 700;
-
-/// How much less stack the product image leaves during a period than this one: its frames
-/// above `Firmware::period` and its larger static RAM (below).
-const PRODUCT_DEEPER: i64 = 191 + 22;
 
 /// The host build's records of the synthetic periods 1 ..= `n`.
 fn host_records(n: usize) -> Vec<u8> {
@@ -67,30 +63,15 @@ fn the_atmega128_image_gives_the_host_builds_records_through_a_jump() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // The stack over the whole jump, its touchdown and impact paths included. The product
-    // image runs `Firmware::period` 191 B deeper (its loop's frames above it: the bus master,
-    // the readings, the encoded record; the call into `period` is at 2 383 B below RAMEND
-    // against this image's 2 192, both from the images' peak paths) with 22 B more static
-    // RAM (the receive ring and the bus master), so the periods' peak must leave the 256 B
-    // the tools require and 213 B more. Start-up is not in that peak: this image's differs
-    // from the product's, whose own is measured at its own pace (`./scripts/cycles`, the MCU
-    // test), and here it must leave the 256 B.
+    // The stack over the whole run, start-up included: the 256 B the tools require. The
+    // periods' peak at the product image's depth is checked with the product's own run
+    // (mcu.rs, `atmega128_product_stack_through_the_flight`).
     let stdout = String::from_utf8_lossy(&out.stdout);
     let margin = stack_margin(&stdout).expect("the counter prints the stack peak and its margin");
-    let periods = period_stack_margin(&stdout).expect("the counter prints the periods' peak");
-    eprintln!(
-        "atmega128 synthetic image: stack margin {margin} B over the whole run, {periods} B \
-         over the periods (the product's ≈ {} B)",
-        periods - PRODUCT_DEEPER
-    );
+    eprintln!("atmega128 synthetic image: stack margin {margin} B over the whole run");
     assert!(
         margin >= 256,
         "stack margin {margin} B over the synthetic run"
-    );
-    assert!(
-        periods >= 256 + PRODUCT_DEEPER,
-        "stack margin {periods} B over the synthetic jump's periods: the product's would be \
-         under 256 B"
     );
     let chip = std::fs::read(&file).expect("the chip's records");
     // The last period's record may not have left the UART when the counter stopped.

@@ -17,7 +17,9 @@
 
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
-use brail_hil_tests::{required, required_tools, stack_margin, workspace_root as root};
+use brail_hil_tests::{
+    number_after, required, required_tools, stack_margin, workspace_root as root,
+};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -214,10 +216,13 @@ fn assert_stack_margin(stdout: &str) {
 /// in the takeoff; the `measure-paths` build (OVERRUN only past 10 periods, the joint
 /// envelope open: not an image to fly) runs the product loop at the chip's own pace on the
 /// same bus and plant, through the takeoff, the liftoff test and the flight. How far it gets
-/// after that moves with the code's timing (the jump at 14–20 ms periods is not one that
-/// lands), so the touchdown's paths are checked on the synthetic image's whole jump
-/// (avr_synthetic.rs), whose frames above `Firmware::period` and static RAM take 110 B less
-/// than the product's (docs/firmware.md §10).
+/// after that, and which paths it takes, moves with the code's timing (the jump at 14–20 ms
+/// periods is not one that lands), so the synthetic image's whole jump (its periods: the
+/// touchdown's paths, a held heel that lifts) is also taken to the product's depth: its
+/// periods' stack peak moved by the difference of the depths from which the two images call
+/// `Firmware::period` (the timing pin's first rise in each), against the product's static
+/// RAM (docs/firmware.md §10, round 10: a fixed allowance for that difference had gone stale
+/// and let a 189 B margin pass).
 #[test]
 fn atmega128_product_stack_through_the_flight() {
     let Some(driver) = mil_driver() else {
@@ -226,6 +231,18 @@ fn atmega128_product_stack_through_the_flight() {
     let Some(elf) = required(
         root().join("boards/atmega128/target-measure/avr-none/release/brail-board-atmega128.elf"),
         "the ATmega128 measure-paths image",
+    ) else {
+        return;
+    };
+    let Some(cycles) = required(
+        root().join("target/simavr/cycles"),
+        "the simavr cycle counter",
+    ) else {
+        return;
+    };
+    let Some(synthetic) = required(
+        root().join("boards/atmega128/target-synthetic/avr-none/release/brail-board-atmega128.elf"),
+        "the synthetic-feedback ATmega128 image",
     ) else {
         return;
     };
@@ -238,7 +255,43 @@ fn atmega128_product_stack_through_the_flight() {
         );
     }
     assert_stack_margin(&stdout);
+    let run = Command::new(&cycles)
+        .arg(&synthetic)
+        .arg("700")
+        .env(
+            "TELEMETRY",
+            root().join("target/mcu/atmega128-paths/synthetic-telemetry.bin"),
+        )
+        .output()
+        .expect("the cycle counter runs");
+    let synthetic_out = String::from_utf8_lossy(&run.stdout);
+    let entry = |out: &str| number_after(out, "period entry ", "period entry ");
+    let (Some(product_entry), Some(synthetic_entry)) = (entry(&stdout), entry(&synthetic_out))
+    else {
+        panic!("both drivers print the depth of the call into Firmware::period");
+    };
+    let peak = number_after(&synthetic_out, "period stack peak ", "period stack peak ")
+        .expect("the counter prints the periods' stack peak");
+    let product_static = number_after(&stdout, "stack peak ", "static RAM ")
+        .expect("the driver prints the static RAM");
+    let at_product_depth = peak + product_entry - synthetic_entry;
+    // As the drivers count it: the lowest SP against the end of the static RAM.
+    let margin = (ATMEGA128_RAMEND - at_product_depth) - (ATMEGA128_RAM_START + product_static);
+    eprintln!(
+        "atmega128: the synthetic jump's periods at the product's depth: {peak} B + \
+         ({product_entry} − {synthetic_entry}) B, margin {margin} B over {product_static} B static"
+    );
+    assert!(
+        margin >= 256,
+        "atmega128: the synthetic jump's periods would leave the product {margin} B of stack \
+         margin (256 B are required)"
+    );
 }
+
+/// The ATmega128's internal SRAM, 0x100 ..= 0x10FF (datasheet, data memory map): .data and
+/// .bss from its start, the stack down from its end.
+const ATMEGA128_RAM_START: i64 = 0x100;
+const ATMEGA128_RAMEND: i64 = 0x10FF;
 
 /// The simavr driver of the ATmega128 runs, built by `./scripts/test`.
 fn mil_driver() -> Option<PathBuf> {

@@ -3,7 +3,8 @@
  * Prints one line per measured period ("cycles N"), the stack peak (lowest SP over the run,
  * every instruction stepped) against the static RAM, the peak within the periods' compute
  * parts alone (the pin high: start-up excluded, for images whose start-up differs from the
- * product's), firmware restarts (PC back at 0: a stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
+ * product's) and the depth at which the pin first rose (where the image calls
+ * `Firmware::period`), firmware restarts (PC back at 0: a stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
  * environment, the telemetry USART's bytes go to FILE (and not to stdout): two builds that must
  * compute the same are then compared byte for byte (docs/firmware.md §10). */
 #include <stdio.h>
@@ -17,6 +18,8 @@
 
 static avr_cycle_count_t rise;
 static int high;
+/* SP at the timing pin's first rise: the depth from which the image calls `Firmware::period`. */
+static uint16_t entry_sp;
 static unsigned long count, wanted;
 static avr_cycle_count_t *samples;
 
@@ -26,6 +29,8 @@ static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (value && !high) {
         rise = avr->cycle;
         high = 1;
+        if (!entry_sp)
+            entry_sp = stack_pointer(avr);
     } else if (!value && high) {
         high = 0;
         if (count < wanted)
@@ -102,6 +107,7 @@ int main(int argc, char **argv) {
     print_peak_path(avr, &st, stdout);
     printf("period stack peak %u bytes (SP 0x%x), margin %ld\n", avr->ramend - period_min_sp,
            period_min_sp, (long)period_min_sp - static_end);
+    printf("period entry %u bytes below RAMEND\n", avr->ramend - entry_sp);
     printf("periods %lu min %llu median %llu max %llu\n", count, (unsigned long long)samples[0],
            (unsigned long long)samples[count / 2], (unsigned long long)samples[count - 1]);
     return 0;

@@ -15,7 +15,9 @@
  * Also: USART1 (telemetry) to FILE, and the cycles between the edges of the timing pin PB5
  * (the compute part of each period) one per line to the cycles FILE, with a summary line
  * "compute cycles: periods N min A median B max C" on standard output, and how many replies
- * would have overrun the chip's receiver ("bus receive: ..."). */
+ * would have overrun the chip's receiver ("bus receive: ..."), the stack peak and the depth
+ * at which the pin first rose ("period entry N bytes below RAMEND": where the image calls
+ * `Firmware::period`). */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -202,11 +204,15 @@ static void on_telemetry(struct avr_irq_t *irq, uint32_t value, void *param) {
 static avr_cycle_count_t rise, *samples;
 static size_t count, capacity;
 static int high;
+/* SP at the timing pin's first rise: the depth from which the image calls `Firmware::period`. */
+static uint16_t entry_sp;
 static void on_timing_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq, (void)param;
     if (value && !high) {
         rise = avr->cycle;
         high = 1;
+        if (!entry_sp)
+            entry_sp = stack_pointer(avr);
     } else if (!value && high) {
         high = 0;
         if (count == capacity) {
@@ -320,6 +326,7 @@ int main(int argc, char **argv) {
            avr->ramend - st.min_sp, st.peak_pc, static_end - 0x100,
            (long)st.min_sp - static_end);
     print_peak_path(avr, &st, stdout);
+    printf("period entry %u bytes below RAMEND\n", avr->ramend - entry_sp);
     fclose(to_serve); /* serve writes the summary on `end` or end of input */
     int status = 0;
     waitpid(serve, &status, 0);
