@@ -42,6 +42,21 @@ pub fn required_tools(tools: &[&str]) -> bool {
     false
 }
 
+/// The simavr cycle counter and the ATmega128 synthetic-feedback image it runs (as
+/// `./scripts/cycles` does), both built by `./scripts/test`: (counter, image).
+pub fn synthetic_atmega128() -> Option<(PathBuf, PathBuf)> {
+    let cycles = required(
+        workspace_root().join("target/simavr/cycles"),
+        "the simavr cycle counter",
+    )?;
+    let elf = required(
+        workspace_root()
+            .join("boards/atmega128/target-synthetic/avr-none/release/brail-board-atmega128.elf"),
+        "the synthetic-feedback ATmega128 image",
+    )?;
+    Some((cycles, elf))
+}
+
 /// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
 /// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
 pub fn stack_margin(stdout: &str) -> Option<i64> {

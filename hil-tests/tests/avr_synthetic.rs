@@ -18,7 +18,7 @@ use brail_firmware::telemetry::{decode, RECORD_LEN};
 
 /// A period's bytes from the image: the record, then its fields' f32 bits.
 const STRIDE: usize = RECORD_LEN + synthetic::EXACT_LEN;
-use brail_hil_tests::{required, stack_margin, workspace_root as root};
+use brail_hil_tests::{stack_margin, synthetic_atmega128, workspace_root as root};
 use std::process::Command;
 
 const PERIODS: u16 = 700;
@@ -37,16 +37,7 @@ fn host_records(n: usize) -> Vec<u8> {
 
 #[test]
 fn the_atmega128_image_gives_the_host_builds_records_through_a_jump() {
-    let Some(cycles) = required(
-        root().join("target/simavr/cycles"),
-        "the simavr cycle counter",
-    ) else {
-        return;
-    };
-    let Some(elf) = required(
-        root().join("boards/atmega128/target-synthetic/avr-none/release/brail-board-atmega128.elf"),
-        "the synthetic-feedback ATmega128 image",
-    ) else {
+    let Some((cycles, elf)) = synthetic_atmega128() else {
         return;
     };
     let dir = root().join("target/avr-synthetic");

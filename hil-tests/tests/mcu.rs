@@ -18,7 +18,8 @@
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
 use brail_hil_tests::{
-    number_after, required, required_tools, stack_margin, workspace_root as root,
+    number_after, required, required_tools, stack_margin, synthetic_atmega128,
+    workspace_root as root,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -234,16 +235,7 @@ fn atmega128_product_stack_through_the_flight() {
     ) else {
         return;
     };
-    let Some(cycles) = required(
-        root().join("target/simavr/cycles"),
-        "the simavr cycle counter",
-    ) else {
-        return;
-    };
-    let Some(synthetic) = required(
-        root().join("boards/atmega128/target-synthetic/avr-none/release/brail-board-atmega128.elf"),
-        "the synthetic-feedback ATmega128 image",
-    ) else {
+    let Some((cycles, synthetic)) = synthetic_atmega128() else {
         return;
     };
     let (_, tele, stdout) = avr_run(&driver, &elf, &root().join("target/mcu/atmega128-paths"));
