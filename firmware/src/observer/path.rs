@@ -133,20 +133,24 @@ fn hermite_at(
 /// the rate. Every RK4 and Simpson midpoint is at ½: there they are 0.5, ±h/8, 1.5/h and −¼.
 /// The liftoff test's sub-intervals end and have their midpoints at eighths: at s = k/8 the
 /// polynomials in s are integers in k over 512 or 64, exact in f32, so they are made from k
-/// ([`eighth_weights`]). Both equal the general form's values bit for bit without its ~20
-/// float operations (~1.7 k cycles on the ATmega128; a table would sit in its RAM).
+/// ([`at_eighth`]). Both equal the general form's values bit for bit without its ~20 float
+/// operations (~1.7 k cycles on the ATmega128; a table would sit in its RAM). ½, an eighth
+/// too, keeps its constants: it is the most frequent point, and k's conversions cost more.
 fn hermite_weights(h: f32, s: f32) -> [f32; 6] {
     if s == 0.5 && h > 0.0 {
         let e = 0.125 * h;
         return [0.5, e, -e, 1.5 / h, -0.25, -0.25];
     }
     match eighths(s) {
-        Some(k) if h > 0.0 => {
-            let w = eighth_weights(k);
-            [w[0], w[1] * h, w[2] * h, w[3] / h, w[4], w[5]]
-        }
+        Some(k) if h > 0.0 => at_eighth(h, k),
         _ => general_weights(h, s),
     }
+}
+
+/// [`hermite_weights`] at s = k/8 over a span h > 0.
+fn at_eighth(h: f32, k: i16) -> [f32; 6] {
+    let w = eighth_weights(k);
+    [w[0], w[1] * h, w[2] * h, w[3] / h, w[4], w[5]]
 }
 
 /// k when s = k/8 exactly, 1 ≤ k ≤ 7, from the bits of s (s = m·2^(e−150), m with its
@@ -199,18 +203,21 @@ fn general_weights(h: f32, s: f32) -> [f32; 6] {
 mod tests {
     use super::*;
 
-    /// The eighths' table gives the general form's weights bit for bit (for the liftoff
-    /// test's sub-intervals, the RK4 and Simpson midpoints), and only at eighths.
+    /// The weights at eighths (the liftoff test's sub-intervals) and the midpoint's constants
+    /// (the RK4 and Simpson midpoints) are the general form's bit for bit, and only at
+    /// eighths.
     #[test]
     fn the_weights_at_eighths_are_the_general_forms() {
-        for h in [0.01f32, 0.0093, 0.0137, 0.0025, 1.0] {
+        for h in [0.01f32, 0.0093, 0.0137, 0.0025, 0.0007, 0.0123, 1.0] {
             for k in 1..8 {
                 let s = k as f32 / 8.0;
+                let general = general_weights(h, s).map(f32::to_bits);
                 assert_eq!(
                     hermite_weights(h, s).map(f32::to_bits),
-                    general_weights(h, s).map(f32::to_bits),
+                    general,
                     "h {h}, s {s}"
                 );
+                assert_eq!(at_eighth(h, k).map(f32::to_bits), general, "h {h}, s {s}");
             }
         }
         // Only there: k from the bits of exactly k/8.
@@ -285,19 +292,6 @@ mod tests {
                 );
                 assert!((v[j] - wb[j]).abs() <= 1e-4 * wb[j].abs(), "{s} {j}");
             }
-        }
-        // The midpoint's weights are the general form's, bit for bit.
-        for h in [0.01f32, 0.0007, 0.0123] {
-            let (s, s2, s3) = (0.5f32, 0.25f32, 0.125f32);
-            let general = [
-                3.0 * s2 - 2.0 * s3,
-                (s3 - 2.0 * s2 + s) * h,
-                (s3 - s2) * h,
-                (6.0 * s - 6.0 * s2) / h,
-                3.0 * s2 - 4.0 * s + 1.0,
-                3.0 * s2 - 2.0 * s,
-            ];
-            assert_eq!(hermite_weights(h, 0.5), general, "{h}");
         }
         let after = ShapePath::after_impact(0.01, 0.4, theta0, theta1, omega1);
         assert_eq!(after.at(1.0), (theta1, omega1));
