@@ -60,7 +60,7 @@ pub fn synthetic_atmega128() -> Option<(PathBuf, PathBuf)> {
 /// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
 /// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
 pub fn stack_margin(stdout: &str) -> Option<i64> {
-    margin_of(stdout, "stack peak ")
+    number_after(stdout, "stack peak ", "margin ")
 }
 
 /// The number after `key` on the driver's first line that starts with `line` (the bytes of
@@ -73,14 +73,4 @@ pub fn number_after(stdout: &str, line: &str, key: &str) -> Option<i64> {
         .find(|c: char| !(c.is_ascii_digit() || c == '-'))
         .unwrap_or(rest.len());
     rest[..end].parse().ok()
-}
-
-fn margin_of(stdout: &str, line: &str) -> Option<i64> {
-    stdout.lines().find_map(|l| {
-        let rest = l.strip_prefix(line)?.split("margin ").nth(1)?;
-        let end = rest
-            .find(|c: char| !(c.is_ascii_digit() || c == '-'))
-            .unwrap_or(rest.len());
-        rest[..end].parse().ok()
-    })
 }

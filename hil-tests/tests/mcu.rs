@@ -256,6 +256,11 @@ fn atmega128_product_stack_through_the_flight() {
         )
         .output()
         .expect("the cycle counter runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let synthetic_out = String::from_utf8_lossy(&run.stdout);
     let entry = |out: &str| number_after(out, "period entry ", "period entry ");
     let (Some(product_entry), Some(synthetic_entry)) = (entry(&stdout), entry(&synthetic_out))

@@ -4,9 +4,10 @@
  * every instruction stepped) against the static RAM, the peak within the periods' compute
  * parts alone (the pin high: start-up excluded, for images whose start-up differs from the
  * product's) and the depth at which the pin first rose (where the image calls
- * `Firmware::period`), firmware restarts (PC back at 0: a stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE in the
- * environment, the telemetry USART's bytes go to FILE (and not to stdout): two builds that must
- * compute the same are then compared byte for byte (docs/firmware.md §10). */
+ * `Firmware::period`), firmware restarts (PC back at 0: a stack overflow), and a summary
+ * line. scripts/cycles wraps it. With TELEMETRY=FILE in the environment, the telemetry
+ * USART's bytes go to FILE (and not to stdout): two builds that must compute the same are
+ * then compared byte for byte (docs/firmware.md §10). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
