@@ -246,8 +246,9 @@ impl<S: Scalar> PhaseDynamics<S> {
             d_tau1 += m[0][j + 1] * y[j + 1];
         }
         // A held heel that would pull for torques x lifts: θ̈ from the full M with τ1 = 0,
-        // factored once for both (as `shape_accelerations` does), here rather than in a
-        // closure: a frame fewer on the ATmega128's deepest stack path.
+        // factored once for both. That is `shape_accelerations` with the heel free, but
+        // called from here its frame puts the period's stack 250 B deeper on the ATmega128
+        // (measured, round 10), as a closure's did: so it is made in this frame.
         let applied: [S; 3] = core::array::from_fn(|j| u[j] + (act[j] - u[j]) * lag);
         let near = |w: S| -> Prediction<S> {
             let needed = tau1 + w * d_tau1;
