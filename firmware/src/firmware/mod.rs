@@ -98,6 +98,20 @@ struct Last {
     torque_on: bool,
 }
 
+/// What a period's sensing and checks found ([`Firmware::period`]'s steps 1 and 2), for the
+/// rest of it: θ_b and θ̇_b at the period's start, and the record's measured fields.
+struct Sensed {
+    dt: f32,
+    theta_b: [f32; JOINT_COUNT],
+    omega_b: [f32; JOINT_COUNT],
+    detected: FaultFlags,
+    warnings: WarningFlags,
+    measured: u8,
+    rate_from_position: u8,
+    rate_register: [f32; JOINT_COUNT],
+    torque: [f32; JOINT_COUNT],
+}
+
 /// What the law produced this period.
 struct LawResult {
     requested: [f32; JOINT_COUNT],
@@ -301,13 +315,26 @@ impl Firmware {
         (out, written)
     }
 
-    /// The loop body.
+    /// The loop body: sensing and the checks, the observer over the interval that just
+    /// ended, then the supervisor, the law, the commands and the record. Three steps out of
+    /// line, so that each one's temporaries have a frame of their own: the observer's, the
+    /// ATmega128's deepest stack path, then runs below a frame that holds only [`Sensed`]
+    /// (`period` as one frame was 373 bytes; docs/firmware.md §10, round 11).
     #[inline(never)]
     pub fn period(&mut self, input: &PeriodInput) -> PeriodOutput {
+        self.refresh_lag();
+        let mut sensed = self.sense(input);
+        self.observe(&mut sensed);
+        self.act(input, &sensed)
+    }
+
+    /// Steps 1 and 2: the interval since the previous period, the registers as θ_b and
+    /// θ̇_b at the period's start, and the faults they show.
+    #[inline(never)]
+    fn sense(&mut self, input: &PeriodInput) -> Sensed {
         // Fields of self.config are read in place: a copy of the whole config would be 232
         // bytes of the ATmega128's 4 KB stack.
         let period = self.config.period;
-        self.refresh_lag();
         let mut detected = FaultFlags::NONE;
         let mut warnings = WarningFlags::default();
 
@@ -372,8 +399,31 @@ impl Firmware {
         if self.gait_fault {
             detected.insert(FaultFlags::GAIT_INVALID);
         }
+        Sensed {
+            dt,
+            theta_b,
+            omega_b,
+            detected,
+            warnings,
+            measured: s.sample.measured,
+            rate_from_position: s.sample.rate_from_position,
+            rate_register: s.sample.rate_register,
+            torque: s.sample.torque,
+        }
+    }
 
-        // 3. Observer over the interval that just ended.
+    /// Step 3: the observer over the interval that just ended, its warnings and faults, and
+    /// the landing prediction at a toe strike.
+    #[inline(never)]
+    fn observe(&mut self, sensed: &mut Sensed) {
+        let Sensed {
+            dt,
+            ref theta_b,
+            ref omega_b,
+            ref mut detected,
+            ref mut warnings,
+            ..
+        } = *sensed;
         let phase_before = self.supervisor.phase;
         let mut event = ObserverEvent::None;
         let mut contact_hint = false;
@@ -403,11 +453,11 @@ impl Firmware {
                     &self.model,
                     &StepInput {
                         h: dt,
-                        theta0: l.theta_b,
-                        omega0: l.omega_b,
-                        theta1: theta_b,
-                        omega1: omega_b,
-                        accel: l.accel,
+                        theta0: &l.theta_b,
+                        omega0: &l.omega_b,
+                        theta1: &theta_b,
+                        omega1: &omega_b,
+                        accel: &l.accel,
                         contact_hint,
                         heel_load: l.heel_load,
                     },
@@ -436,7 +486,21 @@ impl Firmware {
                     Some(predict_landing(&self.landing_constants, theta1, sigma));
             }
         }
+    }
 
+    /// Steps 4 to 7: the supervisor, law (20) and the torque limit, the wheel commands and
+    /// the telemetry record.
+    #[inline(never)]
+    fn act(&mut self, input: &PeriodInput, sensed: &Sensed) -> PeriodOutput {
+        let period = self.config.period;
+        let Sensed {
+            dt,
+            ref theta_b,
+            ref omega_b,
+            detected,
+            mut warnings,
+            ..
+        } = *sensed;
         // 4. Supervisor.
         let faults_before = self.supervisor.faults;
         let touchdown_posture = self.gait.touchdown.start().theta;
@@ -444,8 +508,8 @@ impl Firmware {
             now_us: input.time_us,
             command: input.command,
             detected,
-            theta_b,
-            omega_b,
+            theta_b: *theta_b,
+            omega_b: *omega_b,
             initial_posture: self.gait.initial_posture,
             touchdown_posture,
             takeoff_end: self.gait.takeoff_end,
@@ -563,19 +627,19 @@ impl Firmware {
             phase: self.supervisor.phase,
             mode: self.observer.mode,
             torque_enabled: torque_on,
-            measured: s.sample.measured,
-            rate_from_position: s.sample.rate_from_position,
+            measured: sensed.measured,
+            rate_from_position: sensed.rate_from_position,
             faults: self.supervisor.faults,
             warnings,
-            theta_b,
-            rate_register: s.sample.rate_register,
-            rate: omega_b,
+            theta_b: *theta_b,
+            rate_register: sensed.rate_register,
+            rate: *omega_b,
             theta1: self.observer.theta1,
             theta1_dot: self.observer.theta1_dot,
             momentum: self.observer.momentum,
             torque_requested: law.requested,
             torque_commanded: commanded,
-            torque_measured: s.sample.torque,
+            torque_measured: sensed.torque,
             wheel: moving_speed,
             landing: self.supervisor.landing,
             supply_voltage: if low_volts.is_finite() {
@@ -587,8 +651,8 @@ impl Firmware {
         self.sequence = self.sequence.wrapping_add(1);
         self.last = Some(Last {
             time_us: input.time_us,
-            theta_b,
-            omega_b,
+            theta_b: *theta_b,
+            omega_b: *omega_b,
             accel: if torque_on {
                 law.accel
             } else {

@@ -122,17 +122,19 @@ enum Flight {
     Contact { at: f32, event: ObserverEvent },
 }
 
-/// The inputs of one observer step: the previous and the current sample.
+/// The inputs of one observer step: the previous and the current sample. The shapes are
+/// borrowed where the caller keeps them: copied in, they were 60 bytes of the frame that is
+/// live during the step, on the ATmega128's deepest stack path.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepInput {
+pub struct StepInput<'a> {
     /// Period length, s.
     pub h: f32,
-    pub theta0: Shape,
-    pub omega0: Shape,
-    pub theta1: Shape,
-    pub omega1: Shape,
+    pub theta0: &'a Shape,
+    pub omega0: &'a Shape,
+    pub theta1: &'a Shape,
+    pub omega1: &'a Shape,
     /// Predicted shape acceleration over the period (for the pre-impact extrapolation).
-    pub accel: Shape,
+    pub accel: &'a Shape,
     /// The measurements suggest a ground contact in this period (a joint-velocity jump).
     pub contact_hint: bool,
     /// The heel load τ1 the controller predicted for its command over the period, N·m (0 when
@@ -455,17 +457,17 @@ impl Observer {
     pub fn step(&mut self, model: &Model<f32>, input: &StepInput) -> ObserverEvent {
         let path = ShapePath::hermite(
             input.h,
-            input.theta0,
-            input.omega0,
-            input.theta1,
-            input.omega1,
+            *input.theta0,
+            *input.omega0,
+            *input.theta1,
+            *input.omega1,
         );
         // The shape terms at the end sample, when the integration already has them.
         let mut end = None;
         let event = match self.mode {
             ContactMode::HeelDown if input.heel_load > self.config.heel_hold_load => {
                 // The ground is pushing: the foot stays flat (re-anchored).
-                self.hold_heel(model, &input.theta1, &input.omega1);
+                self.hold_heel(model, input.theta1, input.omega1);
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp if self.liftoff_pending => {
@@ -474,7 +476,7 @@ impl Observer {
             }
             ContactMode::HeelUp if input.contact_hint => {
                 // A joint-velocity jump with the heel up: the heel struck the ground.
-                self.hold_heel(model, &input.theta1, &input.omega1);
+                self.hold_heel(model, input.theta1, input.omega1);
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp => {
@@ -492,15 +494,15 @@ impl Observer {
                 // but near the ground (as for a hint in flight): the toe struck, the foot
                 // turned to flat faster than predicted. Farther up it is not the toe (a lost
                 // reading on a noisy bus makes such jumps too).
-                let toe_near = self.foot_heights(model, &input.theta1).0 < self.config.hint_height;
+                let toe_near = self.foot_heights(model, input.theta1).0 < self.config.hint_height;
                 if input.contact_hint && self.mode == ContactMode::HeelContact && toe_near {
-                    self.force_touchdown(model, &input.theta1, &input.omega1)
+                    self.force_touchdown(model, input.theta1, input.omega1)
                 } else {
                     event
                 }
             }
         };
-        self.finish(model, &input.theta1, &input.omega1, end);
+        self.finish(model, input.theta1, input.omega1, end);
         event
     }
 
@@ -875,7 +877,7 @@ impl Observer {
         let l = self.momentum;
         // The two-link CM at either end, from the shape terms the quadrature has there when
         // they are of that shape (≈ 6 k cycles each on the ATmega128).
-        let cm2_0 = self.two_link_cm(model, &input.theta0);
+        let cm2_0 = self.two_link_cm(model, input.theta0);
         let (toe0, heel0) = foot_heights(model, self.theta1, cm2_0, self.cm[1]);
         // The span's end terms become the sample if no contact is in the period; with one, the
         // quadrature to it starts from the sample, the start's terms (one evaluation fewer).
@@ -910,7 +912,7 @@ impl Observer {
             }
         };
         let Some((at, toe_first)) = contact else {
-            self.sample = Sample::Terms(input.theta1, end_terms);
+            self.sample = Sample::Terms(*input.theta1, end_terms);
             self.theta1 = theta1_end;
             self.cm = cm_end;
             self.cm_velocity = v_end;
@@ -1056,8 +1058,8 @@ impl Observer {
             input.h,
             at,
             contact_shape(input, at),
-            input.theta1,
-            input.omega1,
+            *input.theta1,
+            *input.omega1,
         );
         match self.mode {
             ContactMode::HeelContact => match self.heel_interval(model, &post, at, 1.0) {
@@ -1318,7 +1320,7 @@ fn heel_derivative(
 /// A flight period's shape before its contact: the start sample extrapolated with the
 /// predicted acceleration.
 fn before_contact(input: &StepInput) -> ShapePath {
-    ShapePath::extrapolated(input.h, input.theta0, input.omega0, input.accel)
+    ShapePath::extrapolated(input.h, *input.theta0, *input.omega0, *input.accel)
 }
 
 /// θ_b at the contact `at` of a flight period ([`before_contact`]). Out of line: the path it

@@ -9,14 +9,14 @@ fn model() -> Model<f32> {
     Model::new(&Params::table_i())
 }
 
-fn still(h: f32, theta: [f32; 3]) -> StepInput {
+fn still(h: f32, theta: &[f32; 3]) -> StepInput<'_> {
     StepInput {
         h,
         theta0: theta,
-        omega0: [0.0; 3],
+        omega0: &[0.0; 3],
         theta1: theta,
-        omega1: [0.0; 3],
-        accel: [0.0; 3],
+        omega1: &[0.0; 3],
+        accel: &[0.0; 3],
         contact_hint: false,
         heel_load: 0.0,
     }
@@ -30,7 +30,7 @@ fn at_rest_the_estimate_stays_at_the_static_equilibrium() {
     // −K2 sin K3 / K4 = −m g x_CM0 / K4 ≈ −2.2e-5 rad (docs/model.md).
     assert!(eq < 0.0 && eq > -3e-5, "{eq}");
     for _ in 0..500 {
-        assert_eq!(o.step(&m, &still(0.01, POSTURE)), ObserverEvent::None);
+        assert_eq!(o.step(&m, &still(0.01, &POSTURE)), ObserverEvent::None);
         assert_eq!(o.mode, ContactMode::HeelDown);
         assert_eq!(o.theta1, eq);
         assert!(o.momentum.abs() < 1e-6);
@@ -66,7 +66,7 @@ fn heel_up_with_a_frozen_shape_follows_the_zero_dynamics_33() {
     o.momentum = -0.02;
     let periods = 5;
     for _ in 0..periods {
-        o.step(&m, &still(0.01, POSTURE));
+        o.step(&m, &still(0.01, &POSTURE));
     }
     let (x, s) = szd_reference(0.1, -0.02, 0.01 * periods as f64);
     assert!(x > 0.0, "still heel up in the reference");
@@ -79,7 +79,7 @@ fn heel_up_with_a_frozen_shape_follows_the_zero_dynamics_33() {
     );
     // … and the heel lands: projected onto the contact.
     for _ in 0..40 {
-        o.step(&m, &still(0.01, POSTURE));
+        o.step(&m, &still(0.01, &POSTURE));
     }
     assert_eq!(o.mode, ContactMode::HeelDown);
     assert_eq!(o.theta1, static_deflection(&m, &POSTURE));
@@ -98,7 +98,7 @@ fn a_contact_hint_with_the_heel_up_is_a_heel_strike() {
         o
     };
     let mut quiet = heel_up();
-    quiet.step(&m, &still(0.01, POSTURE));
+    quiet.step(&m, &still(0.01, &POSTURE));
     assert_eq!(
         quiet.mode,
         ContactMode::HeelUp,
@@ -110,7 +110,7 @@ fn a_contact_hint_with_the_heel_up_is_a_heel_strike() {
         &m,
         &StepInput {
             contact_hint: true,
-            ..still(0.01, POSTURE)
+            ..still(0.01, &POSTURE)
         },
     );
     assert_eq!(struck.mode, ContactMode::HeelDown);
@@ -132,11 +132,11 @@ fn a_predicted_heel_load_keeps_the_heel_down_and_no_load_lets_it_lift() {
     ];
     let input = |load: f32| StepInput {
         h: 0.01,
-        theta0,
-        omega0: omega,
-        theta1,
-        omega1: omega,
-        accel: [0.0; 3],
+        theta0: &theta0,
+        omega0: &omega,
+        theta1: &theta1,
+        omega1: &omega,
+        accel: &[0.0; 3],
         contact_hint: false,
         heel_load: load,
     };
@@ -185,7 +185,7 @@ fn in_flight_with_a_frozen_shape_the_foot_turns_at_l_over_mf11_and_the_toe_lands
     let mut t = 0.0f32;
     let mut event = ObserverEvent::None;
     for _ in 0..100 {
-        event = o.step(&m, &still(0.01, shape));
+        event = o.step(&m, &still(0.01, &shape));
         t += 0.01;
         if event != ObserverEvent::None {
             break;
@@ -240,7 +240,7 @@ fn a_heel_first_touchdown_stops_the_heel_and_keeps_l_plus_the_vertical_moment() 
     // Toe up (θ1 < 0), falling at 0.8 m/s, the CM toe-side of the ankle, the heel 2 mm up.
     let theta = [-0.05, shape[0], shape[1], shape[2]];
     let mut o = falling_toe_up(&m, theta[0], shape, 0.8, 0.002);
-    let event = o.step(&m, &still(0.01, shape));
+    let event = o.step(&m, &still(0.01, &shape));
     assert!(
         matches!(
             event,
@@ -276,7 +276,7 @@ fn a_hint_on_the_heel_is_the_toe_strike() {
     let shape = [2.0276, -0.9337, 0.5272];
     let on_heel = |theta1: f32| {
         let mut o = falling_toe_up(&m, theta1, shape, 0.3, 0.0005);
-        o.step(&m, &still(0.01, shape));
+        o.step(&m, &still(0.01, &shape));
         assert_eq!(
             o.mode,
             ContactMode::HeelContact,
@@ -286,13 +286,13 @@ fn a_hint_on_the_heel_is_the_toe_strike() {
     };
     let hinted = StepInput {
         contact_hint: true,
-        ..still(0.001, shape)
+        ..still(0.001, &shape)
     };
     // d1 sin θ1 with d1 = 0.12 m (Table I): the toe 7 mm and 24 mm up (a hint counts below
     // 10 mm, `hint_height`).
     let (near, far) = (-0.06, -0.2);
     let mut quiet = on_heel(near);
-    quiet.step(&m, &still(0.001, shape));
+    quiet.step(&m, &still(0.001, &shape));
     assert_eq!(quiet.mode, ContactMode::HeelContact);
     let mut high = on_heel(far);
     assert!(high.foot_heights(&m, &shape).0 > high.config.hint_height);
@@ -325,7 +325,7 @@ fn the_state_is_clamped_and_never_non_finite() {
     o.mode = ContactMode::HeelUp;
     o.theta1 = 1.0e9;
     o.momentum = f32::NAN;
-    o.step(&m, &still(0.01, POSTURE));
+    o.step(&m, &still(0.01, &POSTURE));
     assert!(o.theta1.is_finite() && o.momentum.is_finite() && o.theta1_dot.is_finite());
     assert!(o.theta1.abs() <= o.config.theta1_limit);
     assert!(o.clamped);
