@@ -455,8 +455,8 @@ impl Firmware {
                         h: dt,
                         theta0: &l.theta_b,
                         omega0: &l.omega_b,
-                        theta1: &theta_b,
-                        omega1: &omega_b,
+                        theta1: theta_b,
+                        omega1: omega_b,
                         accel: &l.accel,
                         contact_hint,
                         heel_load: l.heel_load,
@@ -468,7 +468,7 @@ impl Firmware {
                 // Torque off (or a fault this period): the robot's motion is not ours to
                 // predict; restart at rest whenever the torque comes back.
                 if theta_b.iter().all(|v| v.is_finite()) {
-                    self.observer = Observer::at_rest(self.config.observer, &self.model, &theta_b);
+                    self.observer = Observer::at_rest(self.config.observer, &self.model, theta_b);
                 }
             }
         }
@@ -520,7 +520,7 @@ impl Firmware {
             ground_contact: self.observer.mode != ContactMode::Flight
                 && !self.observer.liftoff_pending,
             contact_imminent: self.config.anticipate_touchdown
-                && self.observer.contact_within(&self.model, &theta_b, period),
+                && self.observer.contact_within(&self.model, theta_b, period),
             heel_down: self.observer.mode == ContactMode::HeelDown,
         });
         if actions.command_rejected {
@@ -538,7 +538,7 @@ impl Firmware {
         #[cfg(not(feature = "defmt"))]
         let _ = faults_before;
         if actions.restart_observer && theta_b.iter().all(|v| v.is_finite()) {
-            self.observer = Observer::at_rest(self.config.observer, &self.model, &theta_b);
+            self.observer = Observer::at_rest(self.config.observer, &self.model, theta_b);
             self.actuator_torque = [0.0; JOINT_COUNT];
         }
         if actions.enter_flight {
@@ -546,9 +546,8 @@ impl Firmware {
         }
         if actions.force_touchdown {
             warnings.insert(WarningFlags::TOUCHDOWN_FORCED);
-            if let ObserverEvent::ToeTouchdown { theta1, sigma, .. } = self
-                .observer
-                .force_touchdown(&self.model, &theta_b, &omega_b)
+            if let ObserverEvent::ToeTouchdown { theta1, sigma, .. } =
+                self.observer.force_touchdown(&self.model, theta_b, omega_b)
             {
                 if self.supervisor.landing.is_none() {
                     self.supervisor.landing =
@@ -564,7 +563,7 @@ impl Firmware {
         let phase = self.supervisor.phase;
         let limits = self.joint_limits(self.sensing.supply());
         let law = if phase.torque_on() {
-            self.law(phase, input.time_us, &theta_b, &omega_b, &limits)
+            self.law(phase, input.time_us, theta_b, omega_b, &limits)
         } else {
             LawResult {
                 requested: [0.0; JOINT_COUNT],
@@ -586,7 +585,7 @@ impl Firmware {
             warnings.insert(WarningFlags::CONTACT_LIMITED);
         }
         if !law.finite && phase.torque_on() {
-            self.latch_non_finite(input.time_us, &theta_b, &omega_b, &touchdown_posture);
+            self.latch_non_finite(input.time_us, theta_b, omega_b, &touchdown_posture);
         }
 
         // 6. Wheel commands.
