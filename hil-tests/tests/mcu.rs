@@ -121,6 +121,30 @@ fn field(s: &serde_json::Value, k: &str) -> f64 {
 /// not runs another (slower) controller.
 const LATE_PERIOD_US: u32 = 10_500;
 
+/// The chip's clock against its own compute times: each record's interval since the previous
+/// one holds the previous period's compute part (`compute_us[k]` is record k's). Round 11
+/// found the ATmega128's polled tick flag losing 10 ms whenever a period ran past two ticks,
+/// so that an overrun read as a short period.
+fn assert_clock_holds_compute(chip: &str, recs: &[TelemetryRecord], compute_us: &[u32]) {
+    // The run may end between a period's compute part and its record.
+    let n = recs.len().min(compute_us.len());
+    assert!(
+        recs.len().abs_diff(compute_us.len()) <= 1,
+        "{chip}: a compute time per record: {} records, {} compute times",
+        recs.len(),
+        compute_us.len()
+    );
+    for k in 1..n {
+        let gap = recs[k].time_us.wrapping_sub(recs[k - 1].time_us);
+        assert!(
+            gap >= compute_us[k - 1],
+            "{chip}: record {k} is {gap} µs after the previous one, whose compute part alone \
+             took {} µs: the chip's clock lost time",
+            compute_us[k - 1]
+        );
+    }
+}
+
 /// The chip's jump against the host build's; or, where the chip did not keep its 10 ms
 /// period, the safe reaction it must then show (a fault latched, the torque off for good).
 fn judge(
@@ -381,6 +405,7 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
         .collect();
     // 16 cycles per µs at 16 MHz.
     let per_period: Vec<u32> = cycles.iter().map(|c| (c + 8) / 16).collect();
+    assert_clock_holds_compute("atmega128", &recs, &per_period);
     let host = host_jumps(&out, &per_period);
     judge("atmega128", &mcu, &host, &recs);
 }
@@ -613,6 +638,7 @@ fn stm32f103_image_jumps_under_qemu_in_lockstep() {
     );
     // -icount shift=0: one instruction per ns of virtual time.
     let per_period: Vec<u32> = run.instructions.iter().map(|n| (n + 500) / 1000).collect();
+    assert_clock_holds_compute("stm32f103", &recs, &per_period);
     let host = host_jumps(&out, &per_period);
     judge("stm32f103", &run.summary, &host, &recs);
 }

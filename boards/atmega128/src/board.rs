@@ -42,6 +42,7 @@ const TCNT1H: *mut u8 = 0x4D as *mut u8;
 const OCR1AL: *mut u8 = 0x4A as *mut u8;
 const OCR1AH: *mut u8 = 0x4B as *mut u8;
 const TIFR: *mut u8 = 0x56 as *mut u8;
+const TIMSK: *mut u8 = 0x57 as *mut u8;
 /// Status register (I/O 0x3F): bit 7 enables interrupts.
 const SREG: *mut u8 = 0x5F as *mut u8;
 const SREG_I: u8 = 1 << 7;
@@ -50,8 +51,9 @@ const SREG_I: u8 = 1 << 7;
 const TXC: u8 = 1 << 6;
 const UDRE: u8 = 1 << 5;
 const U2X: u8 = 1 << 1;
-/// UCSRnB: RX Complete Interrupt Enable.
+/// UCSRnB: RX Complete and Data Register Empty Interrupt Enable.
 const RXCIE: u8 = 1 << 7;
+const UDRIE: u8 = 1 << 5;
 /// UCSRnB: receiver and transmitter enable. UCSRnC: 8 data bits (UCSZ1:0 = 3).
 const RXEN: u8 = 1 << 4;
 const TXEN: u8 = 1 << 3;
@@ -65,14 +67,19 @@ const RX_ENABLE: u8 = 1 << 3;
 const WGM12: u8 = 1 << 3;
 const CS_DIV64: u8 = 0b011;
 const OCF1A: u8 = 1 << 4;
+/// TIMSK: Timer1 Output Compare A Match Interrupt Enable.
+const OCIE1A: u8 = 1 << 4;
 pub const US_PER_COUNT: u32 = 4;
 pub const PERIOD_COUNTS: u16 = 2500;
 
 #[inline(always)]
 fn write(reg: *mut u8, v: u8) {
-    // SAFETY: `reg` is one of the memory-mapped registers above. The one interrupt
-    // (`__vector_18`) touches UDR0 and the receive ring only, which the loop reads but never
-    // writes (UDR0 is read in the interrupt alone once it is enabled).
+    // SAFETY: `reg` is one of the memory-mapped registers above. The interrupts touch their
+    // own state: `__vector_12` the compare-match count, which the loop only reads;
+    // `__vector_18` UDR0 and the receive ring,
+    // which the loop reads but never writes (UDR0 is read in the interrupt alone once it is
+    // enabled); `__vector_31` UDR1, the telemetry buffer and UCSR1B, which the loop writes
+    // only while that interrupt is disabled.
     unsafe { reg.write_volatile(v) }
 }
 
@@ -113,6 +120,7 @@ pub fn init() {
     let top = PERIOD_COUNTS - 1;
     write(OCR1AH, (top >> 8) as u8);
     write(OCR1AL, top as u8);
+    write(TIMSK, read(TIMSK) | OCIE1A);
     write(TCCR1B, WGM12 | CS_DIV64);
 }
 
@@ -140,17 +148,41 @@ fn listen() {
     write(PORTE, (read(PORTE) & !TX_ENABLE) | RX_ENABLE);
 }
 
-/// Timer1's 100 Hz tick and a microsecond clock on it, without interrupts: the compare flag
-/// is polled and counted wherever the time is read, so the bus master's waits (start-up
-/// spans many periods) keep the count right.
+/// Timer1's compare matches, counted by its interrupt (`__vector_12`). Polled, the one
+/// compare flag lost a tick whenever 20 ms passed without a clock reading (a period that
+/// overran past two ticks): the clock went 10 ms back, and an overrun was measured as a short
+/// period (docs/firmware.md §10, round 11). A byte, read in one access; it wraps after
+/// 2.56 s, and the loop takes the count every period.
+static mut TIMER_MATCHES: u8 = 0;
+
+/// Timer1 Compare A match (vector 12, avr-libc's `TIMER1_COMPA_vect`): one 10 ms tick.
+#[no_mangle]
+pub unsafe extern "avr-interrupt" fn __vector_12() {
+    // SAFETY: interrupts do not nest, and this is the only writer of the count.
+    unsafe {
+        let n = core::ptr::addr_of!(TIMER_MATCHES).read_volatile();
+        core::ptr::addr_of_mut!(TIMER_MATCHES).write_volatile(n.wrapping_add(1));
+    }
+}
+
+fn timer_matches() -> u8 {
+    // SAFETY: a one-byte read of a count only the interrupt writes.
+    unsafe { core::ptr::addr_of!(TIMER_MATCHES).read_volatile() }
+}
+
+/// Timer1's 100 Hz tick and a microsecond clock on it: the interrupt counts the compare
+/// matches, and every clock reading takes them into the tick count.
 pub struct TickClock {
     count: TickCount,
+    /// The interrupt's count when it was last taken.
+    taken: core::cell::Cell<u8>,
 }
 
 impl TickClock {
     pub const fn new() -> Self {
         TickClock {
             count: TickCount::new(),
+            taken: core::cell::Cell::new(0),
         }
     }
 }
@@ -160,20 +192,21 @@ impl TickSource for TickClock {
         &self.count
     }
 
-    /// Counts a compare match if one is flagged.
+    /// Counts the compare matches since the last poll.
     fn poll(&self) -> bool {
-        let matched = read(TIFR) & OCF1A != 0;
-        if matched {
-            write(TIFR, OCF1A); // cleared by writing one
+        let now = timer_matches();
+        let new = now.wrapping_sub(self.taken.replace(now));
+        for _ in 0..new {
             self.count.tick();
         }
-        matched
+        new > 0
     }
 }
 
 impl brail_firmware::bus::Clock for TickClock {
-    /// Ticks × 10 ms + Timer1 × 4 µs. A compare match between the two reads would pair the
-    /// old tick count with the new (small) counter: read again then.
+    /// Ticks × 10 ms + Timer1 × 4 µs. A compare match while the counter is read would pair the
+    /// old tick count with the new (small) counter: read again then (its interrupt ran, or
+    /// its flag is still pending).
     fn now_us(&self) -> u32 {
         loop {
             self.poll();
@@ -181,7 +214,7 @@ impl brail_firmware::bus::Clock for TickClock {
             // Registers").
             let lo = read(TCNT1L) as u32;
             let counts = ((read(TCNT1H) as u32) << 8) | lo;
-            if read(TIFR) & OCF1A == 0 {
+            if read(TIFR) & OCF1A == 0 && timer_matches() == self.taken.get() {
                 let period_us = PERIOD_COUNTS as u32 * US_PER_COUNT;
                 return self
                     .count
@@ -338,7 +371,10 @@ impl embedded_hal::digital::OutputPin for DirectionPin {
     }
 }
 
-/// USART1 (telemetry): non-blocking; false if the transmitter is busy.
+/// USART1 (telemetry): non-blocking; false if the transmitter is busy. The synthetic
+/// image's records go out this way, between its timed periods (an interrupt's cycles would
+/// fall inside them).
+#[cfg(feature = "synthetic")]
 pub fn telemetry_try_write(b: u8) -> bool {
     if read(UCSR1A) & UDRE == 0 {
         return false;
@@ -348,9 +384,65 @@ pub fn telemetry_try_write(b: u8) -> bool {
 }
 
 /// USART1: sends `bytes`, waiting for room (10 µs a byte at 1 Mbps).
+#[cfg(feature = "synthetic")]
 pub fn telemetry_write(bytes: &[u8]) {
     for &b in bytes {
         while !telemetry_try_write(b) {}
+    }
+}
+
+/// The product loop's telemetry, sent by USART1's Data Register Empty interrupt: a record's
+/// 80 bytes take 0.8 ms at 1 Mbit/s, which the loop spent waiting for the transmitter
+/// (docs/firmware.md §10, round 11); queued, they go out while it waits for the tick and
+/// reads the servos.
+const TX_BUFFER: usize = brail_firmware::telemetry::RECORD_LEN;
+static mut TX_BYTES: [u8; TX_BUFFER] = [0; TX_BUFFER];
+/// Next byte the interrupt sends; the loop writes it only while the interrupt is disabled.
+static mut TX_NEXT: u8 = 0;
+/// Bytes queued; the loop writes it only while the interrupt is disabled.
+static mut TX_END: u8 = 0;
+
+/// USART1 Data Register Empty (vector 31, avr-libc's `USART1_UDRE_vect`): the next queued
+/// byte; after the last, the interrupt disables itself, which hands the buffer back to the
+/// loop.
+#[cfg(not(feature = "synthetic"))]
+#[no_mangle]
+pub unsafe extern "avr-interrupt" fn __vector_31() {
+    // SAFETY: interrupts do not nest; while UDRIE is set only this handler touches TX_NEXT
+    // and reads the buffer, and TX_NEXT < TX_END (the loop enables it with bytes queued).
+    unsafe {
+        let next = core::ptr::addr_of!(TX_NEXT).read_volatile();
+        let b = core::ptr::addr_of!(TX_BYTES)
+            .cast::<u8>()
+            .add(next as usize)
+            .read_volatile();
+        UDR1.write_volatile(b);
+        let next = next + 1;
+        core::ptr::addr_of_mut!(TX_NEXT).write_volatile(next);
+        if next >= core::ptr::addr_of!(TX_END).read_volatile() {
+            UCSR1B.write_volatile(UCSR1B.read_volatile() & !UDRIE);
+        }
+    }
+}
+
+/// USART1: queues `bytes` for the interrupt, a buffer's worth at a time, each after the
+/// previous one is out of the buffer (a record is queued long before the next is made).
+#[cfg(not(feature = "synthetic"))]
+fn telemetry_queue(bytes: &[u8]) {
+    for chunk in bytes.chunks(TX_BUFFER) {
+        // The interrupt clears UDRIE after its last byte: until then the buffer is its.
+        while read(UCSR1B) & UDRIE != 0 {}
+        // SAFETY: the interrupt is disabled (UDRIE clear), so nothing else touches the
+        // buffer or the indices; it is enabled only after they are written.
+        unsafe {
+            let buf = core::ptr::addr_of_mut!(TX_BYTES).cast::<u8>();
+            for (i, &b) in chunk.iter().enumerate() {
+                buf.add(i).write_volatile(b);
+            }
+            core::ptr::addr_of_mut!(TX_NEXT).write_volatile(0);
+            core::ptr::addr_of_mut!(TX_END).write_volatile(chunk.len() as u8);
+        }
+        write(UCSR1B, read(UCSR1B) | UDRIE);
     }
 }
 
@@ -362,7 +454,7 @@ pub fn halt() -> ! {
 }
 
 /// The product loop's board hooks (`brail_firmware::app::Board`): the Timer1 tick, the PB5
-/// timing pin and USART1 telemetry.
+/// timing pin and USART1 telemetry, queued for its interrupt.
 #[cfg(not(feature = "synthetic"))]
 pub struct Hooks<'a> {
     pub clock: &'a TickClock,
@@ -378,6 +470,6 @@ impl brail_firmware::app::Board for Hooks<'_> {
         timing_pin(high);
     }
     fn telemetry(&mut self, bytes: &[u8]) {
-        telemetry_write(bytes);
+        telemetry_queue(bytes);
     }
 }
