@@ -705,7 +705,7 @@ impl Observer {
         s_b: f32,
     ) -> (Shape, ShapeTerms) {
         let last = self.stance_stage(model, path, s_b);
-        self.stance_interval_from(model, path, (s_a, s_b), None, &last, Midpoint::Exact);
+        self.stance_interval_from(model, path, (s_a, s_b), None, &last, Midpoint::Exact, None);
         (last.2, last.0)
     }
 
@@ -718,7 +718,10 @@ impl Observer {
 
     /// [`Self::stance_interval`] to the end stage `last` (the shape terms and the path at
     /// s_b), from the stage at s_a when it is given (the liftoff test's sub-intervals, each
-    /// starting where the previous one ended).
+    /// starting where the previous one ended). With `keep_mid`, the midpoint's stage is
+    /// written there when it was made exactly (true then): a failing half's is the end of
+    /// the quarter that refines it.
+    #[allow(clippy::too_many_arguments)] // each is one of the interval's inputs
     fn stance_interval_from(
         &mut self,
         model: &Model<f32>,
@@ -727,7 +730,8 @@ impl Observer {
         start: Option<&Stage>,
         last: &Stage,
         midpoint: Midpoint,
-    ) {
+        keep_mid: Option<&mut Stage>,
+    ) -> bool {
         let heel_down = self.mode == ContactMode::HeelDown;
         let (mut theta1, mut sigma) = (self.theta1, self.momentum);
         // The shape terms at the RK4 stage points (start, midpoint for two stages, end), each
@@ -765,10 +769,19 @@ impl Observer {
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
         let mut end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
+        let mut exact_mid = !heel_down && !mid_from_ends;
         if heel_down && end.0 > eq && !mid_from_ends {
             mid = self.stage(model, path, s_mid, Rows::Stance);
             end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
+            exact_mid = true;
         }
+        let kept = match keep_mid {
+            Some(out) if exact_mid => {
+                *out = mid;
+                true
+            }
+            _ => false,
+        };
         let (theta1, sigma) = end;
         let (t, wb, _) = last;
         if theta1 <= eq {
@@ -780,6 +793,7 @@ impl Observer {
             self.momentum = sigma;
             self.mode = ContactMode::HeelUp;
         }
+        kept
     }
 
     /// A stance period with a liftoff expected: stance over its halves; in the first one over
@@ -797,17 +811,36 @@ impl Observer {
         // place (a returned stage is a 76-byte copy on the ATmega128's deepest stack path).
         let mut a: Stage = self.stage(model, path, 0.0, Rows::Stance);
         let mut b: Stage = a;
+        // A half's exact midpoint: the end of the quarter that refines it, if it fails.
+        let mut m: Stage = a;
         let mut vy_a = self.stance_cm_velocity_y(&a, &shape_cm_velocity(model, &a));
         for s_a in [0.0, 0.5] {
             let half = (s_a, s_a + 0.5);
-            match self.liftoff_interval(model, path, half, (&a, vy_a), &mut b, Midpoint::Exact) {
+            let v0_b = liftoff_stage(model, path, half.1, &mut b);
+            let exact = Midpoint::Exact;
+            let (fell, kept) = self.liftoff_interval(
+                model,
+                path,
+                half,
+                (&a, vy_a),
+                (&b, v0_b),
+                exact,
+                Some(&mut m),
+            );
+            match fell {
                 Some(vy_b) => (a, vy_a) = (b, vy_b),
                 None => {
                     let quarter = (s_a, s_a + 0.25);
+                    let v0_m = if kept {
+                        shape_cm_velocity(model, &m)
+                    } else {
+                        liftoff_stage(model, path, quarter.1, &mut m)
+                    };
                     let mean = Midpoint::MeanOfEnds;
-                    match self.liftoff_interval(model, path, quarter, (&a, vy_a), &mut b, mean) {
-                        Some(_) => self.take_off_at(model, path, quarter.1, &b),
-                        None => self.take_off_at(model, path, s_a, &a),
+                    let end = (&m, v0_m);
+                    match self.liftoff_interval(model, path, quarter, (&a, vy_a), end, mean, None) {
+                        (Some(_), _) => self.take_off_at(model, path, quarter.1, &m),
+                        (None, _) => self.take_off_at(model, path, s_a, &a),
                     }
                     return;
                 }
@@ -815,28 +848,31 @@ impl Observer {
         }
     }
 
-    /// Stance over [s_a, s_b] from the stage `a` with its CM vertical velocity: the end stage
-    /// written into `b`, and the end's CM velocity, or `None` (and the state as it was) when
-    /// the pinned toe would have to pull over the interval.
+    /// Stance over [s_a, s_b] from the stage `a` with its CM vertical velocity to the stage
+    /// `b` with its shape CM's velocity: the end's CM velocity, or `None` (and the state as
+    /// it was) when the pinned toe would have to pull over the interval; and whether the
+    /// midpoint's stage was written into `keep_mid` ([`Self::stance_interval_from`]).
     #[inline(never)]
+    #[allow(clippy::too_many_arguments)] // each is one of the interval's inputs
     fn liftoff_interval(
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
         (s_a, s_b): (f32, f32),
         (a, vy_a): (&Stage, f32),
-        b: &mut Stage,
+        (b, v0_b): (&Stage, [f32; 2]),
         midpoint: Midpoint,
-    ) -> Option<f32> {
+        keep_mid: Option<&mut Stage>,
+    ) -> (Option<f32>, bool) {
         let before = (self.theta1, self.momentum, self.mode);
-        let v0_b = liftoff_stage(model, path, s_b, b);
-        self.stance_interval_from(model, path, (s_a, s_b), Some(a), b, midpoint);
+        let kept =
+            self.stance_interval_from(model, path, (s_a, s_b), Some(a), b, midpoint, keep_mid);
         let vy_b = self.stance_cm_velocity_y(b, &v0_b);
         if (vy_b - vy_a) / ((s_b - s_a) * path.h) < -model.params.gravity {
             (self.theta1, self.momentum, self.mode) = before;
-            return None;
+            return (None, kept);
         }
-        Some(vy_b)
+        (Some(vy_b), kept)
     }
 
     /// The flight from `s_a` (the stage `at`) to the period's end.

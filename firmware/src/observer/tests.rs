@@ -420,7 +420,15 @@ fn a_quarter_period_with_the_mean_midpoint_terms_is_the_exact_one() {
                 } else {
                     Midpoint::Exact
                 };
-                o.stance_interval_from(&m, &path, (s_a, s_b), first.as_ref(), &last, midpoint);
+                o.stance_interval_from(
+                    &m,
+                    &path,
+                    (s_a, s_b),
+                    first.as_ref(),
+                    &last,
+                    midpoint,
+                    None,
+                );
                 (o.mode, o.theta1 - theta1_a, o.momentum - sigma_a)
             };
             let (mode_exact, dth_exact, dsg_exact) = run(false);
@@ -439,4 +447,58 @@ fn a_quarter_period_with_the_mean_midpoint_terms_is_the_exact_one() {
         assert!(cases > 500, "{cases}");
         assert!(worst_theta1 < 2e-4 && worst_sigma < 0.02, "[{s_a}, {s_b}]");
     }
+}
+
+/// A failing half's refining quarter ends at the half's midpoint, whose stage the half's
+/// interval keeps (`liftoff_period`): it is the stage the quarter would make there, bit for
+/// bit, and the interval keeps it only when it made it exactly (with the heel held down and
+/// staying down it integrates with the mean of the ends').
+#[test]
+fn a_kept_midpoint_stage_is_the_one_made_there() {
+    let m = model();
+    let (mut kept_up, mut kept_down, mut not_kept) = (0, 0, 0);
+    for k in 0..400u32 {
+        let (theta0, path) = jump_sized_path(k);
+        for (s_a, heel_up) in [(0.0, true), (0.5, true), (0.0, false)] {
+            let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
+            if heel_up {
+                o.mode = ContactMode::HeelUp;
+                o.theta1 = 0.06 + 0.03 * unit(k, 9);
+                o.momentum = 0.5 * unit(k, 10);
+            }
+            let (s_b, s_mid) = (s_a + 0.5, s_a + 0.25);
+            let first = o.stage(&m, &path, s_a, Rows::Stance);
+            let last = o.stage(&m, &path, s_b, Rows::Stance);
+            let mut mid = first;
+            let exact = Midpoint::Exact;
+            let heel_was_down = o.mode == ContactMode::HeelDown;
+            let kept = o.stance_interval_from(
+                &m,
+                &path,
+                (s_a, s_b),
+                Some(&first),
+                &last,
+                exact,
+                Some(&mut mid),
+            );
+            if !kept {
+                assert!(heel_was_down && o.mode == ContactMode::HeelDown, "case {k}");
+                not_kept += 1;
+                continue;
+            }
+            let mut made = first;
+            let v0 = liftoff_stage(&m, &path, s_mid, &mut made);
+            assert_eq!(mid, made, "case {k} from {s_a}");
+            assert_eq!(shape_cm_velocity(&m, &mid), v0, "case {k} from {s_a}");
+            if heel_up {
+                kept_up += 1;
+            } else {
+                kept_down += 1;
+            }
+        }
+    }
+    assert!(
+        kept_up == 800 && kept_down > 50 && not_kept > 50,
+        "{kept_up} {kept_down} {not_kept}"
+    );
 }
