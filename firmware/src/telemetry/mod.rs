@@ -117,10 +117,14 @@ pub fn crc16(bytes: &[u8]) -> u16 {
 }
 
 fn to_fixed(v: f32, unit: Unit) -> i16 {
-    if v.is_nan() {
+    // NaN from the bits (exponent all ones, mantissa not zero): `is_nan` is a ~35-cycle call
+    // on the ATmega128, 27 times a record. The product is NaN exactly when v is (`per` is
+    // finite and not zero).
+    let x = v * unit.per;
+    if x.to_bits() & 0x7FFF_FFFF > 0x7F80_0000 {
         return NAN_CODE;
     }
-    round_to_i16(v * unit.per)
+    round_to_i16(x)
 }
 
 /// x rounded half away from zero and saturated to ±32767 (x not NaN), from its bits: the
@@ -174,12 +178,13 @@ struct Writer<'a> {
 }
 
 impl Writer<'_> {
+    /// `b` at the write position (a layout that overran the record would lose its tail; the
+    /// layout is fixed and fits, `a_record_is_its_length`). One bounds check per field, not
+    /// per byte: 27 fields a record, ~20 cycles a check on the ATmega128.
     fn bytes(&mut self, b: &[u8]) {
-        for &x in b {
-            if self.at < RECORD_LEN {
-                self.buf[self.at] = x;
-                self.at += 1;
-            }
+        if let Some(slot) = self.buf.get_mut(self.at..self.at + b.len()) {
+            slot.copy_from_slice(b);
+            self.at += b.len();
         }
     }
     fn u8(&mut self, v: u8) {
