@@ -484,7 +484,8 @@ impl Observer {
                 ObserverEvent::None
             }
             ContactMode::Flight => {
-                let event = self.flight_step(model, input, &path);
+                let (event, known) = self.flight_step(model, input, &path);
+                end = known;
                 self.flight_time += input.h;
                 event
             }
@@ -1065,23 +1066,26 @@ impl Observer {
     /// is the contact's instant and event: the paths are made again from `input`, so no frame
     /// holds them while the other part runs (the two nested were the ATmega128's deepest
     /// stack path). Out of line: neither part is in `step`'s frame, which is on the liftoff
-    /// test's deep path.
+    /// test's deep path. With the end's shape terms when a stance interval after a toe strike
+    /// made them ([`Self::after_contact`]).
     #[inline(never)]
     fn flight_step(
         &mut self,
         model: &Model<f32>,
         input: &StepInput,
         path: &ShapePath,
-    ) -> ObserverEvent {
+    ) -> (ObserverEvent, Option<(Shape, ShapeTerms)>) {
         match self.flight_period(model, input, path) {
-            Flight::Through => ObserverEvent::None,
+            Flight::Through => (ObserverEvent::None, None),
             Flight::Contact { at, event } => self.after_contact(model, input, at, event),
         }
     }
 
     /// The rest of a flight period after its contact at `at` ([`Self::flight_period`]):
     /// stance after a toe strike, heel contact after a heel strike (with a toe strike inside
-    /// it located).
+    /// it located). After a toe strike, also the stance interval's end terms: `finish` takes
+    /// θ̇1 from them and keeps them for the next period's start (two shape evaluations
+    /// fewer, the same values).
     #[inline(never)]
     fn after_contact(
         &mut self,
@@ -1089,7 +1093,7 @@ impl Observer {
         input: &StepInput,
         at: f32,
         event: ObserverEvent,
-    ) -> ObserverEvent {
+    ) -> (ObserverEvent, Option<(Shape, ShapeTerms)>) {
         let post = ShapePath::after_impact(
             input.h,
             at,
@@ -1099,13 +1103,10 @@ impl Observer {
         );
         match self.mode {
             ContactMode::HeelContact => match self.heel_interval(model, &post, at, 1.0) {
-                ObserverEvent::None => event,
-                toe => toe,
+                ObserverEvent::None => (event, None),
+                toe => (toe, None),
             },
-            _ => {
-                self.stance_interval(model, &post, at, 1.0);
-                event
-            }
+            _ => (event, Some(self.stance_interval(model, &post, at, 1.0))),
         }
     }
 
