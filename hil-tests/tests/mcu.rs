@@ -167,6 +167,13 @@ fn judge(
     let last = fault.map_or(recs.len(), |k| k + 1);
     let longest = (1..last).map(gap).max().unwrap_or(0);
     if let Some(k) = fault.filter(|_| longest > LATE_PERIOD_US) {
+        let periods: Vec<String> = (1..last)
+            .map(|j| format!("{:.2}", gap(j) as f64 * 1e-3))
+            .collect();
+        eprintln!(
+            "{chip}: period lengths up to the fault, ms: {}",
+            periods.join(" ")
+        );
         assert!(
             recs[k..]
                 .iter()
