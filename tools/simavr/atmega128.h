@@ -1,6 +1,6 @@
 /* What cycles.c, profile.c and mil.c share: loading an ATmega128 image into simavr at the
- * board's 16 MHz, and its stack peak (step with `stack_step` instead of avr_run() and read
- * `min_sp`).
+ * board's 16 MHz, its stack peak (step with `stack_step` instead of avr_run() and read
+ * `min_sp`), and a cycle profile by call path (`profile_sample`, `profile_print`).
  *
  * A frame prologue writes SPH, then SREG, then SPL (with interrupts off): in between SP is off
  * by 256 when the frame crosses a 256-byte boundary. Those transient values are not stack use
@@ -107,5 +107,66 @@ static inline void print_peak_path(avr_t *avr, const struct stack_track *t, FILE
     for (int i = 0; i < t->peak_depth; i++)
         fprintf(out, " %x@%u", t->peak_sites[i], avr->ramend - t->peak_sp_after[i]);
     fprintf(out, " %x@%u\n", t->peak_pc, avr->ramend - t->min_sp);
+}
+
+/* A cycle profile by call path: the cycles of each step charged to the call sites open
+ * before it (a CALL's cycles are its caller's) and the PC that spent them. An interrupt
+ * enters without a CALL and its RETI returns to the SP it interrupted, which pops nothing: its
+ * cycles are charged under the interrupted path, at its own PCs. Printed as one
+ * "pc;pc;...;pc cycles" line per path, outermost first (tools/simavr/profile.py). */
+#define PROFILE_TABLE_BITS 20
+
+struct profile_entry {
+    int depth; /* 0 = empty slot */
+    uint32_t pcs[STACK_PATH_MAX + 1];
+    unsigned long long cycles;
+};
+
+/* Zero-initialise; the table is allocated at the first sample. */
+struct call_profile {
+    struct profile_entry *table;
+};
+
+static inline uint64_t profile_hash(const uint32_t *pcs, int n) {
+    uint64_t h = 1469598103934665603ULL;
+    for (int i = 0; i < n; i++)
+        h = (h ^ pcs[i]) * 1099511628211ULL;
+    return h;
+}
+
+/* Adds a step's cycles: the call sites open before it (`sites[0..depth)`) and its PC. */
+static inline void profile_sample(struct call_profile *p, const uint32_t *sites, int depth,
+                                  uint32_t pc, unsigned long long cycles) {
+    if (!p->table && !(p->table = calloc(1u << PROFILE_TABLE_BITS, sizeof *p->table))) {
+        fprintf(stderr, "out of memory for the profile\n");
+        exit(1);
+    }
+    uint32_t pcs[STACK_PATH_MAX + 1];
+    memcpy(pcs, sites, depth * sizeof *pcs);
+    pcs[depth] = pc;
+    int n = depth + 1;
+    uint64_t mask = (1u << PROFILE_TABLE_BITS) - 1;
+    for (uint64_t i = profile_hash(pcs, n) & mask;; i = (i + 1) & mask) {
+        struct profile_entry *e = &p->table[i];
+        if (!e->depth) {
+            e->depth = n;
+            memcpy(e->pcs, pcs, n * sizeof *pcs);
+        } else if (e->depth != n || memcmp(e->pcs, pcs, n * sizeof *pcs)) {
+            continue;
+        }
+        e->cycles += cycles;
+        return;
+    }
+}
+
+static inline void profile_print(const struct call_profile *p, FILE *out) {
+    for (unsigned long i = 0; p->table && i < 1u << PROFILE_TABLE_BITS; i++) {
+        const struct profile_entry *e = &p->table[i];
+        if (!e->depth)
+            continue;
+        for (int k = 0; k < e->depth; k++)
+            fprintf(out, k ? ";%x" : "%x", e->pcs[k]);
+        fprintf(out, " %llu\n", e->cycles);
+    }
 }
 #endif /* BRAIL_SIMAVR_ATMEGA128_H */

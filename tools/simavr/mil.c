@@ -2,7 +2,8 @@
  * bus) is bridged to `brail serve --pty --lockstep`, in lockstep with emulated time
  * (docs/firmware.md, MCU-in-the-loop).
  *
- *   mil [--telemetry FILE] [--cycles FILE] [--max-seconds S] FIRMWARE.elf SERVE-COMMAND
+ *   mil [--telemetry FILE] [--cycles FILE] [--max-seconds S] [--profile FIRST:LAST:FILE]
+ *       FIRMWARE.elf SERVE-COMMAND
  *
  * SERVE-COMMAND (run with sh -c) must start `brail serve --pty --lockstep`: its first line
  * on standard output is the pty path. Each time the firmware drops the RS-485 driver enable
@@ -17,7 +18,9 @@
  * "compute cycles: periods N min A median B max C" on standard output, and how many replies
  * would have overrun the chip's receiver ("bus receive: ..."), the stack peak and the depth
  * at which the pin first rose ("period entry N bytes below RAMEND": where the image calls
- * `Firmware::period`). */
+ * `Firmware::period`). With --profile, the compute parts of periods FIRST..LAST (0-based)
+ * as profile.c's call paths, to FILE (tools/simavr/profile.py): the product loop's periods
+ * at the chip's own pace, which the synthetic image does not reach. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -265,7 +268,8 @@ static pid_t start_serve(const char *command) {
 }
 
 int main(int argc, char **argv) {
-    const char *telemetry_path = NULL, *cycles_path = NULL;
+    const char *telemetry_path = NULL, *cycles_path = NULL, *profile_path = NULL;
+    unsigned long profile_first = 0, profile_last = 0;
     double max_seconds = 60;
     int i = 1;
     for (; i + 1 < argc && !strncmp(argv[i], "--", 2); i += 2) {
@@ -275,12 +279,22 @@ int main(int argc, char **argv) {
             cycles_path = argv[i + 1];
         else if (!strcmp(argv[i], "--max-seconds"))
             max_seconds = atof(argv[i + 1]);
-        else
+        else if (!strcmp(argv[i], "--profile")) {
+            char *end;
+            profile_first = strtoul(argv[i + 1], &end, 10);
+            if (*end == ':')
+                profile_last = strtoul(end + 1, &end, 10);
+            if (*end != ':' || !end[1] || profile_last < profile_first) {
+                fprintf(stderr, "mil: --profile FIRST:LAST:FILE, FIRST <= LAST\n");
+                return 2;
+            }
+            profile_path = end + 1;
+        } else
             break;
     }
     if (argc - i != 2) {
         fprintf(stderr, "usage: %s [--telemetry FILE] [--cycles FILE] [--max-seconds S] "
-                        "FIRMWARE.elf SERVE-COMMAND\n", argv[0]);
+                        "[--profile FIRST:LAST:FILE] FIRMWARE.elf SERVE-COMMAND\n", argv[0]);
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
@@ -312,10 +326,25 @@ int main(int argc, char **argv) {
     int state = cpu_Running;
     struct stack_track st = {0};
     st.min_sp = 0xFFFF;
+    struct call_profile profile = {0};
     while (!done && avr->cycle < limit) {
+        /* `count` is the number of compute parts ended: the one under way while `high`. */
+        int profiled = profile_path && high && count >= profile_first && count <= profile_last;
+        uint32_t pc = avr->pc;
+        int depth = st.depth;
+        avr_cycle_count_t before = avr->cycle;
         state = stack_step(avr, &st);
+        if (profiled)
+            profile_sample(&profile, st.sites, depth, pc, avr->cycle - before);
         if (state == cpu_Done || state == cpu_Crashed)
             break;
+    }
+    if (profile_path) {
+        FILE *f = fopen(profile_path, "w");
+        if (!f)
+            die("opening the profile file");
+        profile_print(&profile, f);
+        fclose(f);
     }
     /* Static RAM from 0x100 (ATmega128 datasheet, data memory map), stack down from RAMEND. */
     long static_end = 0x100 + fw.datasize + fw.bsssize;

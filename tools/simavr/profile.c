@@ -5,8 +5,8 @@
  * from the outermost frame inward, then the PC of the instruction that spent the cycles.
  * tools/simavr/profile.py turns them into per-function costs (inlined frames included,
  * via avr-addr2line -i). Calls are seen by decoding CALL/RCALL/ICALL/EICALL and RET, so
- * the shadow stack holds only for code that returns normally (the firmware has no
- * interrupts or longjmp). */
+ * the shadow stack holds for code that returns normally (the firmware has no longjmp);
+ * interrupts are charged under the path they interrupted (atmega128.h). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,7 +16,6 @@
 #include "avr_ioport.h"
 
 #define MAX_DEPTH STACK_PATH_MAX
-#define TABLE_BITS 20
 
 static int high;
 static unsigned long pulses;
@@ -32,37 +31,6 @@ static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     }
 }
 
-struct entry {
-    int depth; /* 0 = empty slot */
-    uint32_t pcs[MAX_DEPTH + 1];
-    unsigned long long cycles;
-};
-
-static struct entry *table;
-
-static uint64_t hash(const uint32_t *pcs, int n) {
-    uint64_t h = 1469598103934665603ULL;
-    for (int i = 0; i < n; i++)
-        h = (h ^ pcs[i]) * 1099511628211ULL;
-    return h;
-}
-
-static void add(const uint32_t *pcs, int n, unsigned long long cycles) {
-    uint64_t mask = (1u << TABLE_BITS) - 1;
-    for (uint64_t i = hash(pcs, n) & mask;; i = (i + 1) & mask) {
-        struct entry *e = &table[i];
-        if (!e->depth) {
-            e->depth = n;
-            memcpy(e->pcs, pcs, n * sizeof *pcs);
-        } else if (e->depth != n || memcmp(e->pcs, pcs, n * sizeof *pcs)) {
-            continue;
-        }
-        e->cycles += cycles;
-        return;
-    }
-}
-
-
 int main(int argc, char **argv) {
     if (argc < 4) {
         fprintf(stderr, "usage: %s FIRMWARE.elf FIRST LAST\n", argv[0]);
@@ -73,7 +41,7 @@ int main(int argc, char **argv) {
     avr_t *avr = load_atmega128(argv[1], &fw);
     avr->log = 0;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 5), on_pin, avr);
-    table = calloc(1u << TABLE_BITS, sizeof *table);
+    struct call_profile profile = {0};
     /* The shadow call stack and the prologue-split rule are atmega128.h's (stack_step); the
      * deepest point here is the profiled periods' own. */
     struct stack_track st = {0};
@@ -98,9 +66,9 @@ int main(int argc, char **argv) {
         }
         /* STARTUP=1: also the code before the first period (Firmware::new's stack). */
         if ((was_high || (startup && pulses == 0)) && pulses >= first) {
+            profile_sample(&profile, st.sites, depth, pc, avr->cycle - before);
             memcpy(pcs, st.sites, depth * sizeof *pcs);
             pcs[depth] = pc;
-            add(pcs, depth + 1, avr->cycle - before);
             uint16_t sp = stack_pointer(avr);
             if (sp < min_sp && !st.sp_split) {
                 min_sp = sp;
@@ -119,13 +87,6 @@ int main(int argc, char **argv) {
     fprintf(stderr, "\n");
     if (st.overflow)
         fprintf(stderr, "warning: call depth over %d\n", MAX_DEPTH);
-    for (unsigned long i = 0; i < 1u << TABLE_BITS; i++) {
-        struct entry *e = &table[i];
-        if (!e->depth)
-            continue;
-        for (int k = 0; k < e->depth; k++)
-            printf(k ? ";%x" : "%x", e->pcs[k]);
-        printf(" %llu\n", e->cycles);
-    }
+    profile_print(&profile, stdout);
     return 0;
 }
