@@ -471,7 +471,7 @@ impl Observer {
                 ObserverEvent::None
             }
             ContactMode::HeelDown | ContactMode::HeelUp if self.liftoff_pending => {
-                self.liftoff_period(model, &path);
+                end = self.liftoff_period(model, &path);
                 ObserverEvent::None
             }
             ContactMode::HeelUp if input.contact_hint => {
@@ -805,8 +805,14 @@ impl Observer {
     /// Section VI-C, puts it a few ms after the switch to the flight gait) as by four
     /// quarters, for two or three sub-intervals' integrations instead of four
     /// (docs/firmware.md §10, round 10).
+    /// Without a liftoff, the end's stage terms, as [`Self::stance_interval`] gives them
+    /// (`finish` takes θ̇1 from them and keeps them for the next period's start).
     #[inline(never)] // its stages stay out of the other modes' frames
-    fn liftoff_period(&mut self, model: &Model<f32>, path: &ShapePath) {
+    fn liftoff_period(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+    ) -> Option<(Shape, ShapeTerms)> {
         // Each half starts where the previous one ended: its start stage and CM velocity are
         // the previous end's (the same values, not recomputed). The end stage is written in
         // place (a returned stage is a 76-byte copy on the ATmega128's deepest stack path).
@@ -843,10 +849,11 @@ impl Observer {
                         (Some(_), _) => self.take_off_at(model, path, quarter.1, &m),
                         (None, _) => self.take_off_at(model, path, s_a, &a),
                     }
-                    return;
+                    return None;
                 }
             }
         }
+        Some((a.2, a.0))
     }
 
     /// Stance over [s_a, s_b] from the stage `a` with its CM vertical velocity to the stage
