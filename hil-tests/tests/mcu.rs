@@ -96,8 +96,15 @@ fn host_jumps(out: &Path, compute_us: &[u32]) -> Vec<serde_json::Value> {
 
 /// The records of a telemetry stream, every one of which must decode, in sequence.
 fn records(bytes: &[u8]) -> Vec<TelemetryRecord> {
-    assert_eq!(bytes.len() % RECORD_LEN, 0, "telemetry is whole records");
-    let recs: Vec<TelemetryRecord> = bytes
+    // The ATmega128 sends its record by interrupt after the period: the run can end while the
+    // last one is going out. That one alone may be cut; it is left out, and said so.
+    let cut = bytes.len() % RECORD_LEN;
+    if cut != 0 {
+        eprintln!(
+            "the last record cut by the end of the run ({cut} of {RECORD_LEN} bytes), left out"
+        );
+    }
+    let recs: Vec<TelemetryRecord> = bytes[..bytes.len() - cut]
         .chunks(RECORD_LEN)
         .map(|c| decode(c).expect("every telemetry record decodes"))
         .collect();

@@ -19,8 +19,12 @@ def main():
     cycles = [int(line) for line in open(sys.argv[1]) if line.strip().isdigit()]
     tele = open(sys.argv[2], "rb").read()
     stride = int(sys.argv[3]) if len(sys.argv) > 3 else RECORD
-    if len(tele) % stride:
-        sys.exit(f"telemetry is not whole periods of {stride} bytes: {len(tele)} bytes")
+    cut = len(tele) % stride
+    if cut:
+        # The product sends its record by interrupt after the period: the run can end while
+        # one is going out. That one is left out, and said so.
+        print(f"  (the last record cut by the end of the run: {cut} of {stride} bytes, left out)")
+        tele = tele[: len(tele) - cut]
     phases = [tele[i + 8] for i in range(0, len(tele), stride)]
     if len(cycles) == len(phases) + 1:
         # The run ended after a period's compute and before its record went out.

@@ -204,8 +204,12 @@ impl<S: Scalar> PhaseDynamics<S> {
                 }
             }
             let rhs = [tau1 - b[0], u[0] - b[1], u[1] - b[2], u[2] - b[3]];
+            // A held heel's factors extend to the whole M (one row's work).
             let acc = full
-                .get_or_insert_with(|| linalg::Ldl4::factor(m))
+                .get_or_insert_with(|| match &reduced {
+                    Some(r) => r.extend_held(m),
+                    None => linalg::Ldl4::factor(m),
+                })
                 .as_ref()?
                 .solve(&rhs);
             Some(([acc[1], acc[2], acc[3]], tau1))
@@ -239,8 +243,8 @@ impl<S: Scalar> PhaseDynamics<S> {
             linalg::Ldl4::factor_held(m)
         } else {
             linalg::Ldl4::factor(m)
-        };
-        let y = factors?.solve(&d);
+        }?;
+        let y = factors.solve(&d);
         let mut d_tau1 = S::ZERO;
         for j in 0..3 {
             d_tau1 += m[0][j + 1] * y[j + 1];
@@ -259,7 +263,8 @@ impl<S: Scalar> PhaseDynamics<S> {
         };
         let mut out = [near(lag), near(S::ONE)];
         if out[0].is_none() || out[1].is_none() {
-            let full = linalg::Ldl4::factor(m);
+            // (Only a held heel lifts: its factors extend to the whole M.)
+            let full = factors.extend_held(m);
             let lifted = |x: &[S; 3]| -> Prediction<S> {
                 let rhs = [
                     -self.bias[0],

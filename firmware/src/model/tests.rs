@@ -343,6 +343,38 @@ proptest! {
         prop_assert_eq!(linalg::Ldl4::factor_held(&ms).unwrap().solve(&rhs), want);
     }
 
+    /// Held factors extended to the whole M (the first coordinate's pivot last) solve M x = b
+    /// as its factors in the natural order do, within rounding (f64, M_s and M_f of any
+    /// posture; the pivots' order is all that differs), and their held solves are unchanged.
+    #[test]
+    fn extended_held_factors_solve_the_whole_matrix(
+        t1 in -0.5f64..0.5, t2 in 1.8f64..3.2, t3 in -2.8f64..-0.5, t4 in 0.2f64..1.3,
+        b in prop::array::uniform4(-50.0f64..50.0),
+    ) {
+        let m = Model::new(&Params::<f64>::table_i());
+        let cfg = Configuration::new(&[t1, t2, t3, t4]);
+        for mm in [m.stance_mass_matrix(&cfg), m.flight_mass_matrix(&cfg)] {
+            let held = linalg::Ldl4::factor_held(&mm).unwrap();
+            let extended = held.extend_held(&mm).unwrap();
+            let natural = linalg::Ldl4::factor(&mm).unwrap().solve(&b);
+            let x = extended.solve(&b);
+            for i in 0..4 {
+                let scale = natural[i].abs().max(1.0);
+                prop_assert!((x[i] - natural[i]).abs() < 1e-9 * scale, "{i}: {x:?} {natural:?}");
+            }
+            let held_rhs = [0.0, b[1], b[2], b[3]];
+            prop_assert_eq!(held.solve(&held_rhs), linalg::Ldl4::factor_held(&mm).unwrap().solve(&held_rhs));
+            // Residual of the extended solve itself.
+            for r in 0..4 {
+                let mut res = -b[r];
+                for c in 0..4 {
+                    res += mm[r][c] * x[c];
+                }
+                prop_assert!(res.abs() < 1e-9 * 50.0, "residual {res}");
+            }
+        }
+    }
+
     /// The mass matrices' streamed Tᵀ D T is the two-step one's, bit for bit (f32).
     #[test]
     fn streamed_congruence_equals_the_two_step_one(
