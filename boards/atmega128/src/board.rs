@@ -76,10 +76,9 @@ pub const PERIOD_COUNTS: u16 = 2500;
 fn write(reg: *mut u8, v: u8) {
     // SAFETY: `reg` is one of the memory-mapped registers above. The interrupts touch their
     // own state: `__vector_12` the compare-match count, which the loop only reads;
-    // `__vector_18` UDR0 and the receive ring,
-    // which the loop reads but never writes (UDR0 is read in the interrupt alone once it is
-    // enabled); `__vector_31` UDR1, the telemetry buffer and UCSR1B, which the loop writes
-    // only while that interrupt is disabled.
+    // `__vector_18` UDR0 and the receive ring, which the loop reads but never writes (UDR0
+    // is read in the interrupt alone once it is enabled); `__vector_31` UDR1, the telemetry
+    // buffer and UCSR1B, which the loop writes only while that interrupt is disabled.
     unsafe { reg.write_volatile(v) }
 }
 
