@@ -190,9 +190,10 @@ pub fn period<U, D, C, B>(
     send_telemetry(board, &out.telemetry);
 }
 
-/// The READs of a period as the firmware's input. Out of line, as is [`send_telemetry`]: the
-/// bus report and the encoded record then do not share the frame that is live during
-/// `Firmware::period`, on the ATmega128's deepest stack path.
+/// The READs of a period as the firmware's input (the registers alone: the bus report stays
+/// in the master). Out of line, as is [`send_telemetry`]: the readings and the encoded record
+/// then do not share the frame that is live during `Firmware::period`, on the ATmega128's
+/// deepest stack path.
 #[inline(never)]
 fn read_input<U, D, C>(
     bus: &mut BusMaster<U, D, C>,
@@ -205,10 +206,9 @@ where
     C: Clock,
 {
     let time_us = bus.transport().now_us();
-    let report = bus.read_feedback();
     PeriodInput {
         time_us,
-        servos: report.servo_readings(),
+        servos: bus.read_readings(),
         command: operator.command(fw.phase()),
     }
 }

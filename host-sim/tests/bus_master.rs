@@ -387,3 +387,29 @@ fn the_ideal_law_at_100_hz_falls_without_any_bus() {
     assert!(!run(1), "every step: lands (the ideal controller)");
     assert!(run(100), "held 10 ms: falls");
 }
+
+/// The product loop's `read_readings` is `read_feedback`'s registers (the same READs, the
+/// same period count), over the same wire with byte errors on it: two masters side by side
+/// see the same bytes, so the same readings each period.
+#[test]
+fn read_readings_is_read_feedbacks_registers() {
+    let mut c = HilConfig::default();
+    c.bus.period.voltage = VoltageRead::RoundRobin;
+    let (bus_a, mut a) = started(&c);
+    let (bus_b, mut b) = started(&c);
+    c.faults = LinkFaults::byte_errors(0.003, 7);
+    bus_a.borrow_mut().set_faults(c.faults.clone());
+    bus_b.borrow_mut().set_faults(c.faults.clone());
+    let mut some = 0;
+    for _ in 0..60 {
+        let (ta, tb) = (bus_a.borrow().now(), bus_b.borrow().now());
+        let report = a.read_feedback();
+        let readings = b.read_readings();
+        assert_eq!(report.servo_readings(), readings);
+        assert_eq!(a.report().period, b.report().period);
+        some += readings.feedback.iter().filter(|f| f.is_some()).count();
+        bus_a.borrow_mut().advance_to(ta + 10_000_000);
+        bus_b.borrow_mut().advance_to(tb + 10_000_000);
+    }
+    assert!(some > 300, "{some}");
+}

@@ -73,8 +73,26 @@ where
     /// `None` and counted. A servo without valid feedback for
     /// [`silent_periods`](super::PeriodConfig::silent_periods) periods latches
     /// [`BusFault::ServoSilent`] and all torque is switched off.
-    #[inline(never)] // its packet temporaries stay out of the caller's frame
     pub fn read_feedback(&mut self) -> BusReport {
+        self.read_period();
+        let report = self.report;
+        self.report.period = self.report.period.wrapping_add(1);
+        report
+    }
+
+    /// [`Self::read_feedback`]'s registers alone, as the control loop takes them: the
+    /// product loop's, which does not copy the whole report (153 bytes, twice, ≈ 1.2 k
+    /// cycles a period on the ATmega128, between its READs).
+    pub fn read_readings(&mut self) -> crate::io::ServoReadings {
+        self.read_period();
+        let readings = self.report.servo_readings();
+        self.report.period = self.report.period.wrapping_add(1);
+        readings
+    }
+
+    /// The period's READs into `self.report`.
+    #[inline(never)] // its packet temporaries stay out of the caller's frame
+    fn read_period(&mut self) {
         let timing = self.config.period.timing;
         let start = self.bus.now_us();
         self.period_start = start;
@@ -95,9 +113,6 @@ where
         }
         self.report.read_time_us = elapsed_us(start, self.bus.now_us());
         self.check_silence();
-        let report = self.report;
-        self.report.period = self.report.period.wrapping_add(1);
-        report
     }
 
     /// Sends the six Moving Speed values (wheel mode: bit 10 = CW, 0–1023 = fraction of the
