@@ -81,8 +81,8 @@ where
     }
 
     /// [`Self::read_feedback`]'s registers alone, as the control loop takes them: the
-    /// product loop's, which does not copy the whole report (153 bytes, twice, ≈ 1.2 k
-    /// cycles a period on the ATmega128, between its READs).
+    /// product loop's, which then does not copy the whole report out (153 bytes, twice:
+    /// ≈ 1.2 k cycles a period on the ATmega128, between the last READ and the compute part).
     pub fn read_readings(&mut self) -> crate::io::ServoReadings {
         self.read_period();
         let readings = self.report.servo_readings();
