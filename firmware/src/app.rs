@@ -7,8 +7,9 @@
 //! tick, the timing pin and the telemetry port.
 
 use crate::bus::{BusMaster, Clock, StartupError};
-use crate::gait::Gait;
+use crate::gait::{Gait, GaitTable, PRODUCT_DEFAULT_F32};
 use crate::io::{JumpOperator, PeriodInput};
+use crate::model::params::{ParamsTable, AS_BUILT_F32};
 use crate::model::Params;
 use crate::telemetry::TelemetryRecord;
 use crate::{Firmware, FirmwareConfig};
@@ -108,6 +109,29 @@ pub trait Board {
     fn telemetry(&mut self, bytes: &[u8]);
 }
 
+/// The product's compile-time tables, which start-up turns into the firmware's model and
+/// gait: the robot as built (Table I and the rotors) and the default gait
+/// (gaits/default.toml). A board gives them to the loop through a function, so that it may
+/// keep them where they cost no RAM and copy them into the start-up frame alone: the
+/// ATmega128 holds every constant in RAM unless it is read from flash with LPM
+/// (`boards/atmega128`, `startup_tables`; docs/firmware.md §10, round 11).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartupTables {
+    pub params: ParamsTable,
+    pub gait: GaitTable,
+}
+
+/// The product's tables.
+pub const STARTUP_TABLES: StartupTables = StartupTables {
+    params: AS_BUILT_F32,
+    gait: PRODUCT_DEFAULT_F32,
+};
+
+/// [`STARTUP_TABLES`] as they are, for boards whose constants are in flash.
+pub fn compiled_tables() -> StartupTables {
+    STARTUP_TABLES
+}
+
 /// Start-up, then the 100 Hz loop for ever. Returns only if start-up refuses, after sending
 /// [`STARTUP_REFUSED`] and the servo's ID on the telemetry port; the bus is released then
 /// (the master lowers DE after every transmission), so the caller halts.
@@ -118,16 +142,18 @@ where
     C: Clock,
     B: Board,
 {
-    run_with(bus, board, |_| {})
+    run_with(bus, board, compiled_tables, |_| {})
 }
 
-/// [`run`] with the product configuration changed by `adjust` (the ATmega128's path
-/// measurement, which tolerates overruns: docs/firmware.md §10). A function, not a
-/// configuration: the ~230-byte configuration is made inside [`product_firmware_with`]'s
-/// frame and does not stay in the loop's.
+/// [`run`] with the start-up tables from `tables` and the product configuration changed by
+/// `adjust` (the ATmega128's tables in flash, and its path measurement, which tolerates
+/// overruns: docs/firmware.md §10). Functions, not values: the tables and the ~230-byte
+/// configuration are made inside [`product_firmware_with`]'s frame and do not stay in the
+/// loop's.
 pub fn run_with<U, D, C, B>(
     bus: &mut BusMaster<U, D, C>,
     board: &mut B,
+    tables: fn() -> StartupTables,
     adjust: fn(&mut FirmwareConfig),
 ) -> StartupError<U::Error>
 where
@@ -140,7 +166,7 @@ where
         board.telemetry(&[STARTUP_REFUSED, e.id]);
         return e;
     }
-    let mut fw = product_firmware_with(adjust);
+    let mut fw = product_firmware_with(tables, adjust);
     let mut operator = JumpOperator::default();
     board.ticks().discard_ticks();
     loop {
@@ -155,15 +181,33 @@ where
 /// and gait (~460 B) would otherwise stay in the caller's frame beside `Firmware` for the
 /// whole run (the ATmega128's 4 KB of RAM, docs/firmware.md §10).
 pub fn product_firmware() -> Firmware {
-    product_firmware_with(|_| {})
+    product_firmware_with(compiled_tables, |_| {})
 }
 
-/// [`product_firmware`] with its configuration changed by `adjust`.
+/// [`product_firmware`] from the tables `tables` gives, its configuration changed by
+/// `adjust`.
 #[inline(never)]
-pub fn product_firmware_with(adjust: fn(&mut FirmwareConfig)) -> Firmware {
+pub fn product_firmware_with(
+    tables: fn() -> StartupTables,
+    adjust: fn(&mut FirmwareConfig),
+) -> Firmware {
+    let (params, gait) = startup_model(tables);
     let mut config = FirmwareConfig::default();
     adjust(&mut config);
-    Firmware::new(config, &Params::as_built_f32(), Gait::product_default_f32())
+    Firmware::new(config, &params, gait)
+}
+
+/// The parameters and the gait of the tables `tables` gives. Out of line: the tables (256
+/// bytes) are gone from the stack before `Firmware::new` runs, the deepest part of start-up
+/// (on the ATmega128, held beside it they put start-up's stack peak 223 B deeper; start-up
+/// is then its deepest path, ≈ 200 B deeper than the periods').
+#[inline(never)]
+fn startup_model(tables: fn() -> StartupTables) -> (Params<f32>, Gait<f32>) {
+    let t = tables();
+    (
+        Params::from_f32_table(&t.params),
+        Gait::from_f32_table(&t.gait),
+    )
 }
 
 /// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, telemetry.

@@ -15,7 +15,7 @@
 // The synthetic-feedback image (`--features synthetic`) has no bus: its UART0 half is unused.
 #![cfg_attr(feature = "synthetic", allow(dead_code))]
 
-use brail_firmware::app::{TickCount, TickSource};
+use brail_firmware::app::{StartupTables, TickCount, TickSource, STARTUP_TABLES};
 
 const PORTB: *mut u8 = 0x38 as *mut u8;
 const DDRB: *mut u8 = 0x37 as *mut u8;
@@ -442,6 +442,34 @@ fn telemetry_queue(bytes: &[u8]) {
             core::ptr::addr_of_mut!(TX_END).write_volatile(chunk.len() as u8);
         }
         write(UCSR1B, read(UCSR1B) | UDRIE);
+    }
+}
+
+/// The start-up tables in flash: as a constant the ATmega128 would hold them in RAM for
+/// good (208 bytes of .data: the gait's coefficients, Table I's links, two postures;
+/// docs/firmware.md §10, round 11).
+#[link_section = ".progmem.data"]
+static FLASH_TABLES: StartupTables = STARTUP_TABLES;
+
+extern "C" {
+    /// progmem.s: `n` bytes from flash at `src` to RAM at `dst`.
+    fn brail_progmem_copy(dst: *mut u8, src: *const u8, n: u16);
+}
+
+/// The start-up tables, read from flash into the caller's frame (`app::run_with`'s
+/// `tables`: the frame that builds the firmware, gone once it is built).
+pub fn startup_tables() -> StartupTables {
+    let mut t = core::mem::MaybeUninit::<StartupTables>::uninit();
+    // SAFETY: FLASH_TABLES is in .progmem.data, whose symbol is its flash byte address
+    // (below 64 KB, progmem.s), and it is only ever read with LPM; the copy fills all of
+    // `t`'s bytes with a valid `StartupTables` (f32s only, copied from one).
+    unsafe {
+        brail_progmem_copy(
+            t.as_mut_ptr().cast(),
+            core::ptr::addr_of!(FLASH_TABLES).cast(),
+            core::mem::size_of::<StartupTables>() as u16,
+        );
+        t.assume_init()
     }
 }
 

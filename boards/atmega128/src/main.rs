@@ -35,7 +35,8 @@ pub extern "C" fn main() -> ! {
         BusConfig::default(),
     );
     // Returns only if start-up refused (the marker and the servo's ID went out first).
-    let _refusal = app::run_with(&mut bus, &mut board::Hooks { clock: &clock }, configure);
+    let hooks = &mut board::Hooks { clock: &clock };
+    let _refusal = app::run_with(&mut bus, hooks, board::startup_tables, configure);
     board::halt()
 }
 
@@ -64,7 +65,7 @@ pub extern "C" fn main() -> ! {
     use brail_firmware::synthetic;
     board::init();
     let clock = board::TickClock::new();
-    let mut fw = app::product_firmware();
+    let mut fw = app::product_firmware_with(board::startup_tables, |_| {});
     let mut k = 0u16;
     loop {
         // An overrun shows in the cycles themselves (tools/simavr/cycles.c).

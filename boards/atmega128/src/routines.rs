@@ -10,8 +10,11 @@
 //! * `memcpy`, `memset` (`mem.s`): unrolled by eight, for the compiler's struct copies.
 //! * `__mulsi3` (`imul.s`): the 32-bit integer multiply with its MULs in line instead of
 //!   libgcc's two nested calls, for the fixed-point sine/cosine's 16 × 16 products.
+//! * `brail_progmem_copy` (`progmem.s`): bytes from flash (LPM) to RAM, for the start-up
+//!   tables kept out of RAM (board.rs, `startup_tables`).
 
 core::arch::global_asm!(include_str!("fmul.s"));
 core::arch::global_asm!(include_str!("fadd.s"));
 core::arch::global_asm!(include_str!("mem.s"));
 core::arch::global_asm!(include_str!("imul.s"));
+core::arch::global_asm!(include_str!("progmem.s"));

@@ -72,14 +72,31 @@ impl<S: Scalar> Gait<S> {
     }
 }
 
+/// A gait's inputs in `f32`: the takeoff and flight coefficients, the scalars (gains,
+/// ε, the schedule) and the posture, as [`Gait::from_table`] takes them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaitTable {
+    pub rows: [[[f32; 5]; 3]; 2],
+    pub scalars: [f32; 9],
+    pub posture: [f32; 3],
+}
+
+/// [`Gait::product_default`] as a table converted at compile time (no run-time f64 on the
+/// chips).
+pub const PRODUCT_DEFAULT_F32: GaitTable = GaitTable {
+    rows: [rows_f32(&TAKEOFF), rows_f32(&FLIGHT)],
+    scalars: scalars_f32(&SCALARS),
+    posture: [POSTURE[0] as f32, POSTURE[1] as f32, POSTURE[2] as f32],
+};
+
 impl Gait<f32> {
-    /// [`Gait::product_default`] in `f32` from tables converted at compile time (no run-time
-    /// f64 on the chips; equal bit for bit, host-sim's gait-file tests).
+    /// The gait of a table.
+    pub fn from_f32_table(t: &GaitTable) -> Self {
+        Self::from_table(t.rows, t.scalars, t.posture)
+    }
+
+    /// [`Gait::product_default`] in `f32` (equal bit for bit, host-sim's gait-file tests).
     pub fn product_default_f32() -> Self {
-        const T: [[f32; 5]; 3] = rows_f32(&TAKEOFF);
-        const F: [[f32; 5]; 3] = rows_f32(&FLIGHT);
-        const K: [f32; 9] = scalars_f32(&SCALARS);
-        const P: [f32; 3] = [POSTURE[0] as f32, POSTURE[1] as f32, POSTURE[2] as f32];
-        Self::from_table([T, F], K, P)
+        Self::from_f32_table(&PRODUCT_DEFAULT_F32)
     }
 }

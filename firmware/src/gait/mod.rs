@@ -3,6 +3,7 @@
 //! takeoff_end; host-sim's `IdealController::phase_start`), and the per-phase gains.
 
 mod default_gait;
+pub use default_gait::{GaitTable, PRODUCT_DEFAULT_F32};
 
 use crate::model::Scalar;
 

@@ -194,18 +194,41 @@ impl<S: Scalar> Params<S> {
     }
 }
 
+/// [`Params::as_built`]'s inputs in `f32`, converted at compile time: Table I's links,
+/// [g, K4, K5], the standing posture and the geared rotor inertia.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamsTable {
+    pub links: [Link<f32>; 4],
+    pub constants: [f32; 3],
+    pub posture: [f32; 3],
+    pub rotor_inertia: f32,
+}
+
+/// The robot as built ([`Params::as_built`]) as a table (the board images').
+pub const AS_BUILT_F32: ParamsTable = ParamsTable {
+    links: TABLE_I_F32,
+    constants: [STANDARD_GRAVITY as f32, PAPER_K4 as f32, PAPER_K5 as f32],
+    posture: STANDING_POSTURE_F32,
+    rotor_inertia: GEARED_ROTOR_INERTIA as f32,
+};
+
 impl Params<f32> {
     /// [`Params::table_i`] in `f32` from the compile-time tables (equal to it bit for bit,
     /// `model::tests`).
     pub fn table_i_f32() -> Self {
-        let constants = [STANDARD_GRAVITY as f32, PAPER_K4 as f32, PAPER_K5 as f32];
-        Self::from_table(TABLE_I_F32, constants, &STANDING_POSTURE_F32)
+        let t = &AS_BUILT_F32;
+        Self::from_table(t.links, t.constants, &t.posture)
     }
 
-    /// [`Params::as_built`] from the compile-time tables (the board images).
-    pub fn as_built_f32() -> Self {
-        let mut p = Self::table_i_f32();
-        p.rotor_inertia = [GEARED_ROTOR_INERTIA as f32; 3];
+    /// The parameters of a table ([`AS_BUILT_F32`]: [`Params::as_built`] bit for bit).
+    pub fn from_f32_table(t: &ParamsTable) -> Self {
+        let mut p = Self::from_table(t.links, t.constants, &t.posture);
+        p.rotor_inertia = [t.rotor_inertia; 3];
         p
+    }
+
+    /// [`Params::as_built`] from the compile-time tables.
+    pub fn as_built_f32() -> Self {
+        Self::from_f32_table(&AS_BUILT_F32)
     }
 }
