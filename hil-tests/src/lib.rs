@@ -57,6 +57,24 @@ pub fn synthetic_atmega128() -> Option<(PathBuf, PathBuf)> {
     Some((cycles, elf))
 }
 
+/// The synthetic image's run under the cycle counter (tools/simavr/cycles.c): `periods`
+/// periods, their records written to `telemetry`; the counter's standard output. Panics with
+/// its standard error if it fails.
+pub fn run_synthetic(cycles: &Path, elf: &Path, periods: u32, telemetry: &Path) -> String {
+    let out = std::process::Command::new(cycles)
+        .arg(elf)
+        .arg(periods.to_string())
+        .env("TELEMETRY", telemetry)
+        .output()
+        .expect("the cycle counter runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
 /// The stack margin (bytes) from an ATmega128 simavr driver's output: the "margin N" of its
 /// "stack peak …" line (tools/simavr/cycles.c and mil.c both print one).
 pub fn stack_margin(stdout: &str) -> Option<i64> {

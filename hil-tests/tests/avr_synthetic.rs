@@ -18,8 +18,7 @@ use brail_firmware::telemetry::{decode, RECORD_LEN};
 
 /// A period's bytes from the image: the record, then its fields' f32 bits.
 const STRIDE: usize = RECORD_LEN + synthetic::EXACT_LEN;
-use brail_hil_tests::{stack_margin, synthetic_atmega128, workspace_root as root};
-use std::process::Command;
+use brail_hil_tests::{run_synthetic, stack_margin, synthetic_atmega128, workspace_root as root};
 
 const PERIODS: u16 = 700;
 
@@ -43,21 +42,10 @@ fn the_atmega128_image_gives_the_host_builds_records_through_a_jump() {
     let dir = root().join("target/avr-synthetic");
     std::fs::create_dir_all(&dir).expect("the test's directory");
     let file = dir.join("telemetry.bin");
-    let out = Command::new(&cycles)
-        .arg(&elf)
-        .arg(PERIODS.to_string())
-        .env("TELEMETRY", &file)
-        .output()
-        .expect("the cycle counter runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = run_synthetic(&cycles, &elf, u32::from(PERIODS), &file);
     // The stack over the whole run, start-up included: the 256 B the tools require. The
     // periods' peak at the product image's depth is checked with the product's own run
     // (mcu.rs, `atmega128_product_stack_through_the_flight`).
-    let stdout = String::from_utf8_lossy(&out.stdout);
     let margin = stack_margin(&stdout).expect("the counter prints the stack peak and its margin");
     eprintln!("atmega128 synthetic image: stack margin {margin} B over the whole run");
     assert!(

@@ -18,7 +18,7 @@
 use brail_firmware::supervisor::{FaultFlags, Phase};
 use brail_firmware::telemetry::{decode, TelemetryRecord, RECORD_LEN};
 use brail_hil_tests::{
-    number_after, required, required_tools, stack_margin, synthetic_atmega128,
+    number_after, required, required_tools, run_synthetic, stack_margin, synthetic_atmega128,
     workspace_root as root,
 };
 use std::path::{Path, PathBuf};
@@ -285,21 +285,8 @@ fn atmega128_product_stack_through_the_flight() {
         );
     }
     assert_stack_margin(&stdout);
-    let run = Command::new(&cycles)
-        .arg(&synthetic)
-        .arg("700")
-        .env(
-            "TELEMETRY",
-            root().join("target/mcu/atmega128-paths/synthetic-telemetry.bin"),
-        )
-        .output()
-        .expect("the cycle counter runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let synthetic_out = String::from_utf8_lossy(&run.stdout);
+    let telemetry = root().join("target/mcu/atmega128-paths/synthetic-telemetry.bin");
+    let synthetic_out = run_synthetic(&cycles, &synthetic, 700, &telemetry);
     let entry = |out: &str| number_after(out, "period entry ", "period entry ");
     let (Some(product_entry), Some(synthetic_entry)) = (entry(&stdout), entry(&synthetic_out))
     else {
