@@ -464,89 +464,19 @@ impl Sensing {
             measured: [false; JOINT_COUNT],
         };
         let mut leg_fault = false;
-        // Each servo saturates in its own frame; the joint register is trusted only if none
-        // of its servos is saturated.
         let times = PeriodTimes::new(cfg, dt);
         for j in 0..JOINT_COUNT {
-            let mut sums = JointSums::default();
-            for i in 0..SERVO_COUNT {
-                let cal = &table[i];
-                if cal.joint.index() != j {
-                    continue;
-                }
-                if let Some(fb) = &readings.feedback[i] {
-                    sums.add(cal, fb, self.supply[i].stall, cfg, i);
-                }
-            }
-            let (n, saturated) = (sums.n, sums.saturated);
-            // Leg agreement (both legs answered).
-            if let Some((gap, rgap)) = sums.leg_gaps() {
-                if gap > cfg.leg_angle_warning {
-                    warnings |= SensingWarnings::LEG_ANGLE_GAP;
-                }
-                if rgap > cfg.leg_rate_warning && !saturated {
-                    warnings |= SensingWarnings::LEG_RATE_GAP;
-                }
-                if gap > cfg.leg_angle_fault {
-                    self.leg_gap_periods[j] = self.leg_gap_periods[j].saturating_add(1);
-                } else {
-                    self.leg_gap_periods[j] = 0;
-                }
-                if self.leg_gap_periods[j] >= cfg.leg_fault_periods {
-                    leg_fault = true;
-                }
-            }
-            if n == 0 {
-                // Predict from the previous estimate.
-                warnings |= SensingWarnings::JOINT_UNMEASURED;
-                let (theta, rate) = match &self.prev {
-                    Some(p) => (
-                        p.theta[j] + p.rate[j] * dt + 0.5 * accel[j] * dt * dt,
-                        p.rate[j] + accel[j] * dt,
-                    ),
-                    None => (f32::NAN, f32::NAN),
-                };
-                sample.theta[j] = theta;
-                sample.rate[j] = rate;
-                next.theta[j] = theta;
-                next.rate[j] = rate;
-                continue;
-            }
-            let k = MeanScales::for_servos(n);
-            let theta =
-                (sums.center_angle + sums.ticks as f32 * units::RAD_PER_POSITION_TICK) * k.mean;
-            let reg = sums.speed as f32 * k.speed;
-            sample.sample_time[j] = sums.time_us as f32 * k.time;
-            // The mean rate over the period (Δθ/dt), when the previous sample measured j.
-            let mean = match &self.prev {
-                Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) * times.inv_dt),
-                _ => None,
-            };
-            let (rate, from_pos, inconsistent) =
-                self.fuse(j, theta, reg, mean, saturated, &times, accel[j]);
-            if let Some(m) = mean {
-                sample.mean_rate[j] = m;
-            }
-            if saturated {
-                warnings |= SensingWarnings::SPEED_SATURATED;
-                sample.saturated |= 1 << j;
-            }
-            if inconsistent {
-                warnings |= SensingWarnings::RATE_INCONSISTENT;
-            }
-            sample.theta[j] = theta;
-            sample.rate_register[j] = reg;
-            sample.rate[j] = rate;
-            sample.torque[j] = sums.load_torque() * k.torque;
-            sample.measured |= 1 << j;
-            if from_pos {
-                sample.rate_from_position |= 1 << j;
-            }
-            next.theta[j] = theta;
-            next.rate[j] = rate;
-            next.rate_register[j] = reg;
-            next.register_ok[j] = !saturated;
-            next.measured[j] = true;
+            let (w, fault) = self.joint(
+                j,
+                table,
+                readings,
+                (dt, accel[j]),
+                &times,
+                &mut sample,
+                &mut next,
+            );
+            warnings |= w;
+            leg_fault |= fault;
         }
         self.prev = Some(next);
         self.first_rate_hint = None;
@@ -557,6 +487,109 @@ impl Sensing {
             leg_fault,
             voltage_fault,
         }
+    }
+
+    /// Joint `j` of [`Self::update`]: its servos' registers summed and fused into `sample`
+    /// and `next`; returns its warnings and whether its legs' gap is a fault. Out of line:
+    /// in `update`'s frame (≈ 250 bytes with the sample and the next state) every slot past
+    /// the first 64 bytes costs the ATmega128 a frame-pointer adjustment (8 instructions) per
+    /// access, a third of `update`'s own cycles (docs/firmware.md §10, round 12).
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn joint(
+        &mut self,
+        j: usize,
+        table: &[ServoCalibration; SERVO_COUNT],
+        readings: &ServoReadings,
+        (dt, accel): (f32, f32),
+        times: &PeriodTimes,
+        sample: &mut JointSample,
+        next: &mut Previous,
+    ) -> (u16, bool) {
+        let cfg = &self.config;
+        let mut warnings = 0u16;
+        let mut leg_fault = false;
+        // Each servo saturates in its own frame; the joint register is trusted only if none
+        // of its servos is saturated.
+        let mut sums = JointSums::default();
+        for i in 0..SERVO_COUNT {
+            let cal = &table[i];
+            if cal.joint.index() != j {
+                continue;
+            }
+            if let Some(fb) = &readings.feedback[i] {
+                sums.add(cal, fb, self.supply[i].stall, cfg, i);
+            }
+        }
+        let (n, saturated) = (sums.n, sums.saturated);
+        // Leg agreement (both legs answered).
+        if let Some((gap, rgap)) = sums.leg_gaps() {
+            if gap > cfg.leg_angle_warning {
+                warnings |= SensingWarnings::LEG_ANGLE_GAP;
+            }
+            if rgap > cfg.leg_rate_warning && !saturated {
+                warnings |= SensingWarnings::LEG_RATE_GAP;
+            }
+            if gap > cfg.leg_angle_fault {
+                self.leg_gap_periods[j] = self.leg_gap_periods[j].saturating_add(1);
+            } else {
+                self.leg_gap_periods[j] = 0;
+            }
+            if self.leg_gap_periods[j] >= cfg.leg_fault_periods {
+                leg_fault = true;
+            }
+        }
+        if n == 0 {
+            // Predict from the previous estimate.
+            warnings |= SensingWarnings::JOINT_UNMEASURED;
+            let (theta, rate) = match &self.prev {
+                Some(p) => (
+                    p.theta[j] + p.rate[j] * dt + 0.5 * accel * dt * dt,
+                    p.rate[j] + accel * dt,
+                ),
+                None => (f32::NAN, f32::NAN),
+            };
+            sample.theta[j] = theta;
+            sample.rate[j] = rate;
+            next.theta[j] = theta;
+            next.rate[j] = rate;
+            return (warnings, leg_fault);
+        }
+        let k = MeanScales::for_servos(n);
+        let theta = (sums.center_angle + sums.ticks as f32 * units::RAD_PER_POSITION_TICK) * k.mean;
+        let reg = sums.speed as f32 * k.speed;
+        sample.sample_time[j] = sums.time_us as f32 * k.time;
+        // The mean rate over the period (Δθ/dt), when the previous sample measured j.
+        let mean = match &self.prev {
+            Some(p) if p.measured[j] && dt > 0.0 => Some((theta - p.theta[j]) * times.inv_dt),
+            _ => None,
+        };
+        let (rate, from_pos, inconsistent) =
+            self.fuse(j, theta, reg, mean, saturated, times, accel);
+        if let Some(m) = mean {
+            sample.mean_rate[j] = m;
+        }
+        if saturated {
+            warnings |= SensingWarnings::SPEED_SATURATED;
+            sample.saturated |= 1 << j;
+        }
+        if inconsistent {
+            warnings |= SensingWarnings::RATE_INCONSISTENT;
+        }
+        sample.theta[j] = theta;
+        sample.rate_register[j] = reg;
+        sample.rate[j] = rate;
+        sample.torque[j] = sums.load_torque() * k.torque;
+        sample.measured |= 1 << j;
+        if from_pos {
+            sample.rate_from_position |= 1 << j;
+        }
+        next.theta[j] = theta;
+        next.rate[j] = rate;
+        next.rate_register[j] = reg;
+        next.register_ok[j] = !saturated;
+        next.measured[j] = true;
+        (warnings, leg_fault)
     }
 
     /// The rate of joint `j` from its angle `theta`, register rate `reg` and mean rate
