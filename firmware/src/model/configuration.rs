@@ -56,10 +56,18 @@ impl<S: Scalar> Configuration<S> {
         let (s1, c1) = theta1.sin_cos();
         let mut sin_q = [s1, S::ZERO, S::ZERO, S::ZERO];
         let mut cos_q = [c1, S::ONE, S::ONE, S::ONE];
+        // cos θ1 = 1 exactly for a small θ1 (the heel down): the products by it are exact, so
+        // skipping them changes no bit (six float multiplies, ~600 cycles on the ATmega128).
+        let unit = c1 == S::ONE;
         for i in 1..4 {
             let (s, c) = (self.sin_q[i], self.cos_q[i]);
-            sin_q[i] = s * c1 + c * s1;
-            cos_q[i] = c * c1 - s * s1;
+            if unit {
+                sin_q[i] = s + c * s1;
+                cos_q[i] = c - s * s1;
+            } else {
+                sin_q[i] = s * c1 + c * s1;
+                cos_q[i] = c * c1 - s * s1;
+            }
         }
         let mut theta = self.theta;
         theta[0] = theta1;

@@ -141,8 +141,12 @@ fn round_shift(v: u32, n: u32) -> u32 {
 /// rounded shifts; NaN for |x| > 8192 or NaN x.
 pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
     // |x| ≤ limit, false for NaN: compare the magnitude bits (no float compare call on AVR).
-    if x.to_bits() & 0x7fff_ffff > FIXED_LIMIT.to_bits() {
+    let magnitude = x.to_bits() & 0x7fff_ffff;
+    if magnitude > FIXED_LIMIT.to_bits() {
         return (f32::NAN, f32::NAN);
+    }
+    if magnitude <= SMALL_ANGLE.to_bits() {
+        return (x, 1.0);
     }
     let u = trunc_in_i32(x * Q18_PER_RAD);
     let k = (u + (1 << 17)) >> 18;
@@ -154,6 +158,13 @@ pub fn sin_cos_fixed(x: f32) -> (f32, f32) {
     let (s, c) = (from_fixed(s, 18), from_fixed(c as i32, 17));
     in_quadrant((k & 3) as u8, s, c)
 }
+
+/// At or below this |x| (2⁻¹²), (x, 1) is (sin x, cos x) correctly rounded: sin x = x(1 − x²/6)
+/// and cos x = 1 − x²/2 + … lie within half an ulp of x and of 1 (x²/6 ≤ 2⁻²⁴/6, x²/2 ≤
+/// 2⁻²⁵ with the x⁴ term above it). The foot angle with the heel down (θ1_eq ≈ −2.2e-5 rad)
+/// is here every stance period, where the fixed-point kernels' 2e-5 absolute error would be
+/// the size of the angle itself, at ~1.5 k cycles a call on the ATmega128.
+const SMALL_ANGLE: f32 = 1.0 / 4096.0;
 
 /// `v as i32` for |v| < 2³¹ (not NaN), from the bits: Rust's cast also saturates, which on the
 /// ATmega128 costs three float compares (~150 cycles) on top of the conversion; here the
@@ -333,6 +344,12 @@ mod tests {
             }
         }
         assert_eq!(sin_cos_fixed(0.0), (0.0, 1.0));
+        // At and below 2⁻¹², (x, 1): libm's f64 values rounded to f32.
+        for x in [-2.2e-5f32, 1e-30, 1.0 / 4096.0, -1.0 / 4096.0, 2e-4] {
+            let rounded = (libm::sin(x as f64) as f32, libm::cos(x as f64) as f32);
+            assert_eq!(sin_cos_fixed(x), rounded, "{x}");
+            assert_eq!(rounded, (x, 1.0), "{x}");
+        }
         assert!(sin_cos_fixed(f32::NAN).0.is_nan());
         assert!(sin_cos_fixed(f32::INFINITY).1.is_nan());
         assert!(sin_cos_fixed(-9000.0).0.is_nan());
