@@ -791,19 +791,9 @@ impl Firmware {
     fn reference(&self, phase: Phase, now_us: u32) -> (Reference<f32>, Gains<f32>, Support) {
         let t = self.supervisor.gait_time(now_us);
         let period = self.config.period;
-        let per_period = 1.0 / period;
         // θ̈_b^d as the mean over the coming period: with the acceleration held for a period,
         // this tracks θ̇_b^d exactly at the samples (docs/firmware.md §Control).
-        let with_mean_accel = |g: GaitPhase, tau: f32| {
-            let p = self.gait.phase(g);
-            let (theta, theta_dot) = p.position_and_rate(tau);
-            let next = p.rate(tau + period);
-            Reference {
-                theta,
-                theta_dot,
-                theta_ddot: core::array::from_fn(|j| (next[j] - theta_dot[j]) * per_period),
-            }
-        };
+        let with_mean_accel = |g: GaitPhase, tau: f32| self.gait.phase(g).over_period(tau, period);
         match phase {
             Phase::StandUp => {
                 let (theta, theta_dot, theta_ddot) = self

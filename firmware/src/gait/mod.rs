@@ -75,6 +75,30 @@ impl<S: Scalar> PhaseGait<S> {
         (self.position(t), self.rate(t))
     }
 
+    /// θ_b^d(t), θ̇_b^d(t) and, as θ̈, the mean acceleration over [t, t + T]:
+    /// (θ̇(t + T) − θ̇(t))/T = 2a2 + 3a3 (2t + T) + 4a4 (3t(t + T) + T²), the difference of
+    /// the rate polynomial in closed form. It shares the rate's 2a2, 3a3, 4a4 and its two
+    /// time factors with the three joints: 7 fewer operations a joint than a second rate and
+    /// the difference (~2 k cycles a period on the ATmega128), and no cancellation of two
+    /// rates a period apart. θ and θ̇ are [`Self::position_and_rate`]'s, bit for bit.
+    pub fn over_period(&self, t: S, period: S) -> Reference<S> {
+        let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
+        let s1 = two * t + period;
+        let s2 = three * t * (t + period) + period * period;
+        let mut r = Reference {
+            theta: self.position(t),
+            theta_dot: [S::ZERO; 3],
+            theta_ddot: [S::ZERO; 3],
+        };
+        for j in 0..3 {
+            let a = &self.coeffs[j];
+            let (k2, k3, k4) = (two * a[2], three * a[3], four * a[4]);
+            r.theta_dot[j] = ((k4 * t + k3) * t + k2) * t + a[1];
+            r.theta_ddot[j] = k2 + k3 * s1 + k4 * s2;
+        }
+        r
+    }
+
     /// θ_b^d(t) alone.
     fn position(&self, t: S) -> [S; 3] {
         core::array::from_fn(|j| position(&self.coeffs[j], t))
@@ -266,6 +290,38 @@ mod tests {
                 }
                 assert_eq!(phase.position(t), r.theta);
                 assert_eq!(phase.rate(t), r.theta_dot);
+            }
+        }
+    }
+
+    /// The closed-form mean acceleration over a period is the rates' difference over it (f64,
+    /// where the difference does not cancel), and its θ and θ̇ are the instant's, bit for bit
+    /// (also in f32, where the law uses it).
+    #[test]
+    fn the_mean_acceleration_over_a_period_is_the_rates_difference() {
+        let g = Gait::<f64>::table_ii();
+        let g32 = Gait::<f32>::table_ii();
+        let period = 0.01;
+        for (phase, p32) in [
+            (&g.takeoff, &g32.takeoff),
+            (&g.flight, &g32.flight),
+            (&g.touchdown, &g32.touchdown),
+        ] {
+            for k in 0..=20 {
+                let t = 0.0073 * k as f64;
+                let r = phase.over_period(t, period);
+                let (now, next) = (phase.rate(t), phase.rate(t + period));
+                for j in 0..3 {
+                    let mean = (next[j] - now[j]) / period;
+                    assert!(
+                        (r.theta_ddot[j] - mean).abs() < 1e-9 * (1.0 + mean.abs()),
+                        "{} against {mean} at t = {t}",
+                        r.theta_ddot[j]
+                    );
+                }
+                assert_eq!(phase.position_and_rate(t), (r.theta, r.theta_dot));
+                let r32 = p32.over_period(t as f32, period as f32);
+                assert_eq!(p32.position_and_rate(t as f32), (r32.theta, r32.theta_dot));
             }
         }
     }
