@@ -44,43 +44,31 @@ impl<S: Scalar> Model<S> {
         d
     }
 
-    /// cos(q_j − q_k) for the pairs j < k, indexed by [`pair`].
+    /// cos(q_j − q_k) for the pairs j < k, indexed by [`pair`]. Written out: as loops over
+    /// `pair`'s index arithmetic, the ATmega128 spent as long on the indices as on the floats.
     fn pair_cos(cfg: &Configuration<S>) -> [S; 6] {
-        let mut cos = [S::ZERO; 6];
-        for lo in 0..3 {
-            for hi in (lo + 1)..4 {
-                cos[pair(lo, hi)] = cfg.cos_diff(lo, hi);
-            }
-        }
-        cos
+        let c = |j: usize, k: usize| cfg.cos_diff(j, k);
+        [c(0, 1), c(0, 2), c(0, 3), c(1, 2), c(1, 3), c(2, 3)]
     }
 
     /// `congruence_t(&inertia_absolute(a, cfg))`, bit for bit: row j of the result is the
     /// suffix sums of D's row j plus row j + 1 (the same additions in the same order), from
     /// j = 3 down, with D's six off-diagonal products made once for both triangles instead of
-    /// two 4×4 copies on the stack.
+    /// two 4×4 copies on the stack. Written out row by row (constant indices: the loops'
+    /// index arithmetic cost the ATmega128 ~1.7 k cycles a call).
     pub(super) fn congruence_of_inertia(a: &Mat4<S>, cfg: &Configuration<S>) -> Mat4<S> {
-        let cos = Self::pair_cos(cfg);
-        let mut d_pair = [S::ZERO; 6];
-        for lo in 0..3 {
-            for hi in (lo + 1)..4 {
-                d_pair[pair(lo, hi)] = a[lo][hi] * cos[pair(lo, hi)];
-            }
-        }
-        let mut out = [[S::ZERO; 4]; 4];
-        for j in (0..4).rev() {
-            let mut s = S::ZERO;
-            for k in (0..4).rev() {
-                let d = if j == k {
-                    a[j][j]
-                } else {
-                    d_pair[pair(j.min(k), j.max(k))]
-                };
-                s = if k == 3 { d } else { d + s };
-                out[j][k] = if j == 3 { s } else { s + out[j + 1][k] };
-            }
-        }
-        out
+        let [c01, c02, c03, c12, c13, c23] = Self::pair_cos(cfg);
+        let (d01, d02, d03) = (a[0][1] * c01, a[0][2] * c02, a[0][3] * c03);
+        let (d12, d13, d23) = (a[1][2] * c12, a[1][3] * c13, a[2][3] * c23);
+        let below = |row: Vec4<S>, next: &Vec4<S>| -> Vec4<S> {
+            let s = suffix_sums(&row);
+            core::array::from_fn(|k| s[k] + next[k])
+        };
+        let r3 = suffix_sums(&[d03, d13, d23, a[3][3]]);
+        let r2 = below([d02, d12, a[2][2], d23], &r3);
+        let r1 = below([d01, a[1][1], d12, d13], &r2);
+        let r0 = below([a[0][0], d01, d02, d03], &r1);
+        [r0, r1, r2, r3]
     }
 
     /// Σ_k A_jk sin(q_j − q_k) q̇_k²: velocity terms in absolute angles, mapped by Tᵀ.
