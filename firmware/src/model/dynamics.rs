@@ -44,8 +44,9 @@ impl<S: Scalar> Model<S> {
         d
     }
 
-    /// cos(q_j − q_k) for the pairs j < k, indexed by [`pair`]. Written out: as loops over
-    /// `pair`'s index arithmetic, the ATmega128 spent as long on the indices as on the floats.
+    /// cos(q_j − q_k) for the pairs j < k in row order: (0, 1), (0, 2), (0, 3), (1, 2), (1, 3),
+    /// (2, 3). Written out: as loops over the pairs' index arithmetic, the ATmega128 spent as
+    /// long on the indices as on the floats.
     fn pair_cos(cfg: &Configuration<S>) -> [S; 6] {
         let c = |j: usize, k: usize| cfg.cos_diff(j, k);
         [c(0, 1), c(0, 2), c(0, 3), c(1, 2), c(1, 3), c(2, 3)]
@@ -75,14 +76,25 @@ impl<S: Scalar> Model<S> {
     fn velocity_terms(a: &Mat4<S>, cfg: &Configuration<S>, theta_dot: &Vec4<S>) -> Vec4<S> {
         let q_dot = Configuration::absolute_rates(theta_dot);
         let sq: Vec4<S> = core::array::from_fn(|k| q_dot[k] * q_dot[k]);
+        let s = |j: usize, k: usize| a[j][k] * cfg.sin_diff(j, k);
+        let (s01, s02, s03) = (s(0, 1), s(0, 2), s(0, 3));
+        let (s12, s13, s23) = (s(1, 2), s(1, 3), s(2, 3));
+        // The pairs (j, k) in the order j < k, row by row, each adding to h_j and taking from
+        // h_k; written out with constant indices (as loops, their index arithmetic was a
+        // third of the cost on the ATmega128).
         let mut h = [S::ZERO; 4];
-        for j in 0..4 {
-            for k in (j + 1)..4 {
-                let s = a[j][k] * cfg.sin_diff(j, k);
-                h[j] += s * sq[k];
-                h[k] -= s * sq[j];
-            }
-        }
+        h[0] += s01 * sq[1];
+        h[1] -= s01 * sq[0];
+        h[0] += s02 * sq[2];
+        h[2] -= s02 * sq[0];
+        h[0] += s03 * sq[3];
+        h[3] -= s03 * sq[0];
+        h[1] += s12 * sq[2];
+        h[2] -= s12 * sq[1];
+        h[1] += s13 * sq[3];
+        h[3] -= s13 * sq[1];
+        h[2] += s23 * sq[3];
+        h[3] -= s23 * sq[2];
         suffix_sums(&h)
     }
 
@@ -161,15 +173,16 @@ impl<S: Scalar> Model<S> {
     /// order (row suffix sums, then the rows summed) takes 28 (~90 cycles each on the
     /// ATmega128; the observer makes two rows per shape evaluation).
     fn first_row(a: &Mat4<S>, cos: &[S; 6]) -> Vec4<S> {
-        let mut col = [a[0][0], a[1][1], a[2][2], a[3][3]];
-        for lo in 0..3 {
-            for hi in (lo + 1)..4 {
-                let d = a[lo][hi] * cos[pair(lo, hi)];
-                col[lo] += d;
-                col[hi] += d;
-            }
-        }
-        suffix_sums(&col)
+        let [c01, c02, c03, c12, c13, c23] = *cos;
+        let (d01, d02, d03) = (a[0][1] * c01, a[0][2] * c02, a[0][3] * c03);
+        let (d12, d13, d23) = (a[1][2] * c12, a[1][3] * c13, a[2][3] * c23);
+        // Each product into both of its columns, pair by pair in the order j < k (the same
+        // additions as the loop over the pairs, with constant indices).
+        let col0 = ((a[0][0] + d01) + d02) + d03;
+        let col1 = (a[1][1] + d01) + d12 + d13;
+        let col2 = (a[2][2] + d02) + d12 + d23;
+        let col3 = (a[3][3] + d03) + d13 + d23;
+        suffix_sums(&[col0, col1, col2, col3])
     }
 
     /// M_f(θ_b), eq. (12).
@@ -274,9 +287,4 @@ impl<S: Scalar> Model<S> {
             S::ZERO
         }
     }
-}
-
-/// The index of the pair (lo, hi), lo < hi < 4, in row-major order of the upper triangle.
-fn pair(lo: usize, hi: usize) -> usize {
-    lo * (7 - lo) / 2 + hi - lo - 1
 }
