@@ -89,6 +89,6 @@ pub fn joints_at(g: &Gait<f32>, k: u16) -> ([f32; 3], [f32; 3]) {
     } else if t < g.touchdown_start {
         g.flight.position_and_rate(t - g.takeoff_end)
     } else {
-        (g.touchdown.start().theta, [0.0; 3])
+        (g.touchdown.start_posture(), [0.0; 3])
     }
 }

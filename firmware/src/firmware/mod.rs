@@ -208,7 +208,7 @@ fn gait_is_valid(gait: &Gait<f32>, config: &SupervisorConfig) -> bool {
             && p.gains.kd > 0.0
     });
     let timing = gait.takeoff_end > 0.0 && gait.touchdown_start > gait.takeoff_end;
-    let touchdown = gait.touchdown.start().theta;
+    let touchdown = gait.touchdown.start_posture();
     finite
         && timing
         && config.envelope.contains(&gait.initial_posture)
@@ -231,7 +231,7 @@ impl Firmware {
             map(gait.touchdown.gains),
             map(config.hold_gains),
         ];
-        let touchdown_posture = gait.touchdown.start().theta;
+        let touchdown_posture = gait.touchdown.start_posture();
         let landing_constants = model.landing_constants(touchdown_posture);
         let gait_fault = !gait_is_valid(&gait, &config.supervisor);
         Firmware {
@@ -503,7 +503,7 @@ impl Firmware {
         } = *sensed;
         // 4. Supervisor.
         let faults_before = self.supervisor.faults;
-        let touchdown_posture = self.gait.touchdown.start().theta;
+        let touchdown_posture = self.gait.touchdown.start_posture();
         let actions = self.supervisor.advance(&SupervisorInput {
             now_us: input.time_us,
             command: input.command,

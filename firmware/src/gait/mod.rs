@@ -116,6 +116,12 @@ impl<S: Scalar> PhaseGait<S> {
         }
     }
 
+    /// θ_b^d(0), the phase's first posture: [`Self::start`]'s θ without its products (the
+    /// supervisor reads the touchdown's every period).
+    pub fn start_posture(&self) -> [S; 3] {
+        self.coeffs.map(|a| a[0])
+    }
+
     /// θ̇_b^d(t) alone.
     pub fn rate(&self, t: S) -> [S; 3] {
         let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
@@ -287,6 +293,7 @@ mod tests {
                 assert_eq!(phase.position_and_rate(t), (r.theta, r.theta_dot));
                 if k == 0 {
                     assert_eq!(phase.start(), r);
+                    assert_eq!(phase.start_posture(), r.theta);
                 }
                 assert_eq!(phase.position(t), r.theta);
                 assert_eq!(phase.rate(t), r.theta_dot);
