@@ -45,31 +45,48 @@ impl<S: Scalar> Model<S> {
     }
 
     /// cos(q_j − q_k) for the pairs j < k in row order: (0, 1), (0, 2), (0, 3), (1, 2), (1, 3),
-    /// (2, 3). Written out: as loops over the pairs' index arithmetic, the ATmega128 spent as
-    /// long on the indices as on the floats.
+    /// (2, 3).
     fn pair_cos(cfg: &Configuration<S>) -> [S; 6] {
-        let c = |j: usize, k: usize| cfg.cos_diff(j, k);
-        [c(0, 1), c(0, 2), c(0, 3), c(1, 2), c(1, 3), c(2, 3)]
+        let mut cos = [S::ZERO; 6];
+        cos[0] = cfg.cos_diff(0, 1);
+        cos[1] = cfg.cos_diff(0, 2);
+        cos[2] = cfg.cos_diff(0, 3);
+        cos[3] = cfg.cos_diff(1, 2);
+        cos[4] = cfg.cos_diff(1, 3);
+        cos[5] = cfg.cos_diff(2, 3);
+        cos
     }
 
-    /// `congruence_t(&inertia_absolute(a, cfg))`, bit for bit: row j of the result is the
-    /// suffix sums of D's row j plus row j + 1 (the same additions in the same order), from
-    /// j = 3 down, with D's six off-diagonal products made once for both triangles instead of
-    /// two 4×4 copies on the stack. Written out row by row (constant indices: the loops'
-    /// index arithmetic cost the ATmega128 ~1.7 k cycles a call).
-    pub(super) fn congruence_of_inertia(a: &Mat4<S>, cfg: &Configuration<S>) -> Mat4<S> {
-        let [c01, c02, c03, c12, c13, c23] = Self::pair_cos(cfg);
-        let (d01, d02, d03) = (a[0][1] * c01, a[0][2] * c02, a[0][3] * c03);
-        let (d12, d13, d23) = (a[1][2] * c12, a[1][3] * c13, a[2][3] * c23);
-        let below = |row: Vec4<S>, next: &Vec4<S>| -> Vec4<S> {
-            let s = suffix_sums(&row);
-            core::array::from_fn(|k| s[k] + next[k])
+    /// Writes `congruence_t(&inertia_absolute(a, cfg))` into `out`, bit for bit: D goes into
+    /// `out` (each of its six off-diagonal products made once, for both triangles), then each
+    /// row is summed from the right in place and the row below it added, from row 2 up: the
+    /// definition's additions in its order. In place: a returned matrix or a D of its own
+    /// was 64 bytes more of frame on start-up's deepest stack path on the ATmega128, and the
+    /// pairs' index arithmetic of the loops it replaced cost as much as the floats.
+    pub(super) fn congruence_of_inertia(a: &Mat4<S>, cfg: &Configuration<S>, out: &mut Mat4<S>) {
+        let c = Self::pair_cos(cfg);
+        for j in 0..4 {
+            out[j][j] = a[j][j];
+        }
+        let mut put = |j: usize, k: usize, d: S| {
+            out[j][k] = d;
+            out[k][j] = d;
         };
-        let r3 = suffix_sums(&[d03, d13, d23, a[3][3]]);
-        let r2 = below([d02, d12, a[2][2], d23], &r3);
-        let r1 = below([d01, a[1][1], d12, d13], &r2);
-        let r0 = below([a[0][0], d01, d02, d03], &r1);
-        [r0, r1, r2, r3]
+        put(0, 1, a[0][1] * c[0]);
+        put(0, 2, a[0][2] * c[1]);
+        put(0, 3, a[0][3] * c[2]);
+        put(1, 2, a[1][2] * c[3]);
+        put(1, 3, a[1][3] * c[4]);
+        put(2, 3, a[2][3] * c[5]);
+        for row in out.iter_mut() {
+            row[2] += row[3];
+            row[1] += row[2];
+            row[0] += row[1];
+        }
+        let [r0, r1, r2, r3] = out;
+        add_row(r2, r3);
+        add_row(r1, r2);
+        add_row(r0, r1);
     }
 
     /// Σ_k A_jk sin(q_j − q_k) q̇_k²: velocity terms in absolute angles, mapped by Tᵀ.
@@ -100,16 +117,18 @@ impl<S: Scalar> Model<S> {
 
     /// M_s(θ_b), eq. (5). Depends on θ2..θ4 only.
     pub fn stance_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
-        self.with_rotors(Self::congruence_of_inertia(&self.a_stance, cfg))
+        let mut m = [[S::ZERO; 4]; 4];
+        Self::congruence_of_inertia(&self.a_stance, cfg, &mut m);
+        self.add_rotors(&mut m);
+        m
     }
 
     /// Adds the reflected rotor inertia (`Params::rotor_inertia`, zero in the paper's model) to
     /// the shape rows of a mass matrix.
-    fn with_rotors(&self, mut m: Mat4<S>) -> Mat4<S> {
+    fn add_rotors(&self, m: &mut Mat4<S>) {
         for j in 0..3 {
             m[j + 1][j + 1] += self.params.rotor_inertia[j];
         }
-        m
     }
 
     /// G_s(θ) = Tᵀ (g B_j cos q_j), eq. (5).
@@ -187,7 +206,10 @@ impl<S: Scalar> Model<S> {
 
     /// M_f(θ_b), eq. (12).
     pub fn flight_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
-        self.with_rotors(Self::congruence_of_inertia(&self.a_flight, cfg))
+        let mut m = [[S::ZERO; 4]; 4];
+        Self::congruence_of_inertia(&self.a_flight, cfg, &mut m);
+        self.add_rotors(&mut m);
+        m
     }
 
     /// M_f and V_f of eq. (10) at (θ, θ̇).
@@ -286,5 +308,13 @@ impl<S: Scalar> Model<S> {
         } else {
             S::ZERO
         }
+    }
+}
+
+/// `row += below`, elementwise (`row[k] + below[k]`, the congruence's order).
+#[inline(always)]
+fn add_row<S: Scalar>(row: &mut Vec4<S>, below: &Vec4<S>) {
+    for (r, b) in row.iter_mut().zip(below) {
+        *r += *b;
     }
 }

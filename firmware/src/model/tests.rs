@@ -375,7 +375,7 @@ proptest! {
         }
     }
 
-    /// The mass matrices' streamed Tᵀ D T is the two-step one's, bit for bit (f32).
+    /// The mass matrices' in-place Tᵀ D T is the two-step one's, bit for bit (f32), whatever `out` held.
     #[test]
     fn streamed_congruence_equals_the_two_step_one(
         t1 in -0.5f32..0.5, t2 in 1.8f32..3.2, t3 in -2.8f32..-0.5, t4 in 0.2f32..1.3,
@@ -384,7 +384,9 @@ proptest! {
         let cfg = Configuration::new(&[t1, t2, t3, t4]);
         for a in [&m.a_stance, &m.a_flight] {
             let two_step = super::congruence_t(&Model::inertia_absolute(a, &cfg));
-            prop_assert_eq!(Model::congruence_of_inertia(a, &cfg), two_step);
+            let mut in_place = [[f32::NAN; 4]; 4];
+            Model::congruence_of_inertia(a, &cfg, &mut in_place);
+            prop_assert_eq!(in_place, two_step);
         }
     }
 }
