@@ -117,8 +117,13 @@ impl<S: Scalar> Model<S> {
 
     /// M_s(θ_b), eq. (5). Depends on θ2..θ4 only.
     pub fn stance_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
+        self.mass_matrix(&self.a_stance, cfg)
+    }
+
+    /// Tᵀ D T of `a` at `cfg` with the rotors on its shape rows: M_s or M_f.
+    fn mass_matrix(&self, a: &Mat4<S>, cfg: &Configuration<S>) -> Mat4<S> {
         let mut m = [[S::ZERO; 4]; 4];
-        Self::congruence_of_inertia(&self.a_stance, cfg, &mut m);
+        Self::congruence_of_inertia(a, cfg, &mut m);
         self.add_rotors(&mut m);
         m
     }
@@ -206,10 +211,7 @@ impl<S: Scalar> Model<S> {
 
     /// M_f(θ_b), eq. (12).
     pub fn flight_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
-        let mut m = [[S::ZERO; 4]; 4];
-        Self::congruence_of_inertia(&self.a_flight, cfg, &mut m);
-        self.add_rotors(&mut m);
-        m
+        self.mass_matrix(&self.a_flight, cfg)
     }
 
     /// M_f and V_f of eq. (10) at (θ, θ̇).
