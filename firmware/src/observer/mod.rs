@@ -206,14 +206,12 @@ struct HeldShape {
 
 impl HeldShape {
     fn new(cfg: &Configuration<f32>, ms: &Mat4<f32>) -> Self {
-        let mut upper = [0.0; 10];
-        let mut n = 0;
-        for r in 0..4 {
-            for c in r..4 {
-                upper[n] = ms[r][c];
-                n += 1;
-            }
-        }
+        // M_s's upper triangle row by row, written out (as a loop, its index arithmetic and
+        // bounds checks cost the ATmega128 more than the copies).
+        let upper = [
+            ms[0][0], ms[0][1], ms[0][2], ms[0][3], ms[1][1], ms[1][2], ms[1][3], ms[2][2],
+            ms[2][3], ms[3][3],
+        ];
         let tail = |v: &Vec4<f32>| [v[1], v[2], v[3]];
         HeldShape {
             theta_b: tail(&cfg.theta),
@@ -234,14 +232,13 @@ impl HeldShape {
     }
 
     fn write_mass(&self, m: &mut Mat4<f32>) {
-        let mut n = 0;
-        for r in 0..4 {
-            for c in r..4 {
-                m[r][c] = self.ms[n];
-                m[c][r] = self.ms[n];
-                n += 1;
-            }
-        }
+        let u = &self.ms;
+        *m = [
+            [u[0], u[1], u[2], u[3]],
+            [u[1], u[4], u[5], u[6]],
+            [u[2], u[5], u[7], u[8]],
+            [u[3], u[6], u[8], u[9]],
+        ];
     }
 }
 
