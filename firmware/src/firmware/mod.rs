@@ -141,7 +141,13 @@ struct ActuatorLag {
     /// step / (1 − mean): how much further the torque has moved at the period's end than on
     /// the period's mean ([`Self::end_acceleration`]).
     end_over_mean: f32,
+    /// e^(−T/τ) and 1/τ, for [`Self::step_over`] (0 without a lag).
+    decay: f32,
+    inv_tau: f32,
 }
+
+/// |dt − T|/τ up to which [`ActuatorLag::step_over`] takes e^(−δ) from its polynomial.
+const NEAR_PERIOD: f32 = 0.25;
 
 impl ActuatorLag {
     fn new(tau: f32, period: f32) -> Self {
@@ -151,13 +157,38 @@ impl ActuatorLag {
         } else {
             0.0
         };
+        let lagged = tau > 0.0 && period > 0.0;
         ActuatorLag {
             tau,
             period,
             step,
             mean,
             end_over_mean: if mean < 1.0 { step / (1.0 - mean) } else { 0.0 },
+            decay: if lagged { libm::expf(-period / tau) } else { 0.0 },
+            inv_tau: if lagged { 1.0 / tau } else { 0.0 },
         }
+    }
+
+    /// 1 − e^(−dt/τ), the step over a period of `dt` ([`lag_step`]). On the chip dt is the
+    /// clock's and never the nominal T to the bit, and libm's `expf` with the divide was
+    /// ≈ 3 k cycles a period on the ATmega128. Near T: e^(−dt/τ) = e^(−T/τ) e^(−δ) with
+    /// δ = (dt − T)/τ, the second factor by its Taylor polynomial to δ⁶, whose remainder is
+    /// below δ⁷/7! ≈ 1.2e-8 for |δ| ≤ 1/4 (f32's own rounding is 6e-8). Farther: `lag_step`.
+    fn step_over(&self, dt: f32) -> f32 {
+        if dt == self.period {
+            return self.step;
+        }
+        let delta = (dt - self.period) * self.inv_tau;
+        if self.inv_tau > 0.0 && delta.abs() <= NEAR_PERIOD {
+            // e^(−δ) = 1 − δ(1 − δ(1/2 − δ(1/6 − δ(1/24 − δ(1/120 − δ/720))))).
+            let c = [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0];
+            let mut p = 0.0f32;
+            for k in c {
+                p = k - delta * p;
+            }
+            return 1.0 - self.decay * (1.0 - delta * p);
+        }
+        lag_step(self.tau, dt)
     }
 
     /// The shape acceleration at a period's end from the law's predictions at its start (`a0`,
@@ -769,11 +800,7 @@ impl Firmware {
 
     /// First-order lag of the servo torque toward the command, over one period.
     fn update_actuator_estimate(&mut self, commanded: &[f32; JOINT_COUNT], dt: f32) {
-        let k = if dt == self.lag.period {
-            self.lag.step
-        } else {
-            lag_step(self.lag.tau, dt)
-        };
+        let k = self.lag.step_over(dt);
         for j in 0..JOINT_COUNT {
             self.actuator_torque[j] += k * (commanded[j] - self.actuator_torque[j]);
         }

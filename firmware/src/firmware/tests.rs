@@ -376,3 +376,26 @@ fn the_end_acceleration_follows_the_lag_from_the_start_and_the_mean() {
         );
     }
 }
+
+/// The lag's step over a period of the clock's length: near the nominal period by its
+/// polynomial, within 2 ulp of 1 − e^(−dt/τ) in f64; the nominal period's own step; libm's
+/// farther out (where the polynomial would not hold: it fails there if taken).
+#[test]
+fn the_lag_step_near_the_period_is_the_exponential() {
+    let (tau, period) = (0.004f32, 0.01f32);
+    let lag = ActuatorLag::new(tau, period);
+    assert_eq!(lag.step_over(period), lag.step);
+    for k in -100..=100 {
+        let dt = period + k as f32 * 1e-5; // ±1 ms, |δ| ≤ 1/4
+        let exact = 1.0 - (-(dt as f64) / tau as f64).exp();
+        let got = lag.step_over(dt) as f64;
+        assert!(
+            (got - exact).abs() <= 2.0 * f32::EPSILON as f64 * exact,
+            "dt = {dt}: {got} vs {exact}"
+        );
+    }
+    for dt in [0.0f32, 0.002, 0.015, 0.03] {
+        assert_eq!(lag.step_over(dt), lag_step(tau, dt), "dt = {dt}");
+    }
+    assert_eq!(ActuatorLag::new(0.0, period).step_over(0.0123), 1.0);
+}
