@@ -106,6 +106,8 @@ build_board_images() {
   # loop that tolerates overruns, for its stack through the whole jump (hil-tests mcu.rs).
   (cd boards/atmega128 && cargo build --release --features synthetic --target-dir target-synthetic)
   (cd boards/atmega128 && cargo build --release --features measure-paths --target-dir target-measure)
+  # The product loop standing, without the jump: the standing periods' timing (mcu.rs).
+  (cd boards/atmega128 && cargo build --release --features stand --target-dir target-stand)
   (cd boards/stm32f103 && cargo +stable build --release)
   # Its USART code and the loop on QEMU's stm32vldiscovery, for the MCU-in-the-loop
   # (boards/stm32f103/src/qemu.rs, hil-tests mcu.rs).

@@ -142,12 +142,13 @@ where
     C: Clock,
     B: Board,
 {
-    run_with(bus, board, compiled_tables, |_| {})
+    run_with(bus, board, compiled_tables, |_| {}, JumpOperator::default())
 }
 
-/// [`run`] with the start-up tables from `tables` and the product configuration changed by
+/// [`run`] with the start-up tables from `tables`, the product configuration changed by
 /// `adjust` (the ATmega128's tables in flash, and its path measurement, which tolerates
-/// overruns: docs/firmware.md §10). Functions, not values: the tables and the ~230-byte
+/// overruns: docs/firmware.md §10) and the commands of `operator` (the jump's, or
+/// [`JumpOperator::standing`]). Functions, not values: the tables and the ~230-byte
 /// configuration are made inside [`product_firmware_with`]'s frame and do not stay in the
 /// loop's.
 pub fn run_with<U, D, C, B>(
@@ -155,6 +156,7 @@ pub fn run_with<U, D, C, B>(
     board: &mut B,
     tables: fn() -> StartupTables,
     adjust: fn(&mut FirmwareConfig),
+    mut operator: JumpOperator,
 ) -> StartupError<U::Error>
 where
     U: Read + Write + ReadReady,
@@ -167,7 +169,6 @@ where
         return e;
     }
     let mut fw = product_firmware_with(tables, adjust);
-    let mut operator = JumpOperator::default();
     board.ticks().discard_ticks();
     loop {
         // An overrun shows in the firmware's own clock check (`FaultFlags::OVERRUN`).

@@ -126,10 +126,21 @@ pub trait ServoInterface {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct JumpOperator {
     stood_up: bool,
+    /// The jump has been taken (or is not to be asked for: [`Self::standing`]).
     jumped: bool,
 }
 
 impl JumpOperator {
+    /// StandUp at the first period, and no jump: the robot stands on its posture (a first
+    /// power-up on the bench; the ATmega128's `stand` image, whose periods in the loop are
+    /// the standing robot's, hil-tests mcu.rs).
+    pub fn standing() -> Self {
+        JumpOperator {
+            stood_up: false,
+            jumped: true,
+        }
+    }
+
     /// The command for the period in which the firmware is in `phase` (before it runs).
     pub fn command(&mut self, phase: crate::supervisor::Phase) -> Command {
         use crate::supervisor::Phase;
@@ -177,5 +188,14 @@ mod tests {
         assert_eq!(c.wheel_commands(), c.moving_speed);
         c.torque = TorqueRequest::Disable;
         assert_eq!(c.wheel_commands(), [0; SERVO_COUNT]);
+    }
+
+    #[test]
+    fn the_standing_operator_stands_up_and_never_asks_for_the_jump() {
+        let mut op = JumpOperator::standing();
+        assert_eq!(op.command(Phase::Idle), Command::StandUp);
+        for phase in [Phase::StandUp, Phase::Ready, Phase::Ready] {
+            assert_eq!(op.command(phase), Command::None, "{phase:?}");
+        }
     }
 }

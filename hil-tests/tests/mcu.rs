@@ -411,6 +411,73 @@ fn atmega128_image_jumps_under_simavr_in_lockstep() {
     judge("atmega128", &mcu, &host, &recs);
 }
 
+/// The product loop standing (the `stand` image: StandUp, then no jump) for 1 s of emulated
+/// time: it must stand up and hold Ready, torque on, without a fault, every record's interval
+/// holding the previous compute part; and it prints how long its periods are, the chip's
+/// figure for the 10 ms it should keep while standing.
+#[test]
+fn atmega128_stands_under_simavr_in_lockstep() {
+    let Some(driver) = mil_driver() else {
+        return;
+    };
+    let Some(elf) = required(
+        root().join("boards/atmega128/target-stand/avr-none/release/brail-board-atmega128.elf"),
+        "the ATmega128 standing image",
+    ) else {
+        return;
+    };
+    let out = root().join("target/mcu/atmega128-stand");
+    std::fs::create_dir_all(&out).expect("output directory");
+    let serve = format!(
+        "{} serve --pty --lockstep --out {}",
+        brail().display(),
+        out.join("jump").display()
+    );
+    let run = Command::new(&driver)
+        .args(["--max-seconds", "1.0", "--telemetry"])
+        .arg(out.join("telemetry.bin"))
+        .arg("--cycles")
+        .arg(out.join("cycles.txt"))
+        .arg(&elf)
+        .arg(serve)
+        .output()
+        .expect("the simavr driver runs");
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    // Standing has no end of its own: the run stops at the emulated-time limit.
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("(emulated time limit)"),
+        "mil stopped otherwise: {stdout}\n{stderr}"
+    );
+    let recs = records(&std::fs::read(out.join("telemetry.bin")).expect("the telemetry tap"));
+    assert!(recs.len() > 50, "a second of periods: {}", recs.len());
+    let standing = &recs[recs.len() / 4..];
+    assert!(
+        standing
+            .iter()
+            .all(|r| r.phase == Phase::Ready && r.torque_enabled && r.faults.is_empty()),
+        "atmega128: the standing robot holds Ready, torque on, no fault"
+    );
+    let cycles = std::fs::read_to_string(out.join("cycles.txt")).expect("the cycle counts");
+    let per_period: Vec<u32> = cycles
+        .lines()
+        .map(|l| (l.parse::<u32>().expect("a count") + 8) / 16)
+        .collect();
+    assert_clock_holds_compute("atmega128", &recs, &per_period);
+    let lengths: Vec<u32> = standing
+        .windows(2)
+        .map(|w| w[1].time_us.wrapping_sub(w[0].time_us))
+        .collect();
+    let late = lengths.iter().filter(|&&l| l > LATE_PERIOD_US).count();
+    let (lo, med, hi) = spread(lengths.clone());
+    let n = lengths.len();
+    let (clo, cmed, chi) = spread(cycles.lines().map(|l| l.parse().expect("a count")).collect());
+    eprintln!(
+        "atmega128 standing: {n} periods of min {lo} median {med} max {hi} µs ({late} over \
+         {LATE_PERIOD_US} µs); compute cycles min {clo} median {cmed} max {chi}"
+    );
+}
+
 /// min / median / max.
 fn spread(mut v: Vec<u32>) -> (u32, u32, u32) {
     v.sort_unstable();

@@ -5,7 +5,9 @@
 //! (10 ms): the six READs, `Firmware::period` with the timing pin (PB5) high for exactly that
 //! compute part (feedback decoded → commands encoded), the SYNC_WRITE of Moving Speed, and
 //! the period's 80-byte telemetry record on USART1. Operator commands follow a fixed
-//! schedule (`io::JumpOperator`, in `brail_firmware::app`): StandUp at the first period, Jump once Ready.
+//! schedule (`io::JumpOperator`, in `brail_firmware::app`): StandUp at the first period, Jump once Ready;
+//! with the `stand` feature, StandUp only (the robot holds its posture: a bench image, and
+//! the standing periods' timing in the loop, hil-tests mcu.rs).
 //!
 //! With the `synthetic` feature the image instead runs the loop on a synthetic servo image
 //! without a bus (the cycle measurements of `tools/simavr/cycles.c`).
@@ -36,8 +38,24 @@ pub extern "C" fn main() -> ! {
     );
     // Returns only if start-up refused (the marker and the servo's ID went out first).
     let hooks = &mut board::Hooks { clock: &clock };
-    let _refusal = app::run_with(&mut bus, hooks, board::startup_tables, configure);
+    let _refusal = app::run_with(
+        &mut bus,
+        hooks,
+        board::startup_tables,
+        configure,
+        operator(),
+    );
     board::halt()
+}
+
+/// The jump's operator; with `stand`, one that only stands up.
+#[cfg(not(feature = "synthetic"))]
+fn operator() -> brail_firmware::io::JumpOperator {
+    if cfg!(feature = "stand") {
+        brail_firmware::io::JumpOperator::standing()
+    } else {
+        brail_firmware::io::JumpOperator::default()
+    }
 }
 
 /// The product configuration as it is; with `measure-paths`, OVERRUN only past 10 periods,
