@@ -471,7 +471,12 @@ fn atmega128_stands_under_simavr_in_lockstep() {
     let late = lengths.iter().filter(|&&l| l > LATE_PERIOD_US).count();
     let (lo, med, hi) = spread(lengths.clone());
     let n = lengths.len();
-    let (clo, cmed, chi) = spread(cycles.lines().map(|l| l.parse().expect("a count")).collect());
+    let (clo, cmed, chi) = spread(
+        cycles
+            .lines()
+            .map(|l| l.parse().expect("a count"))
+            .collect(),
+    );
     eprintln!(
         "atmega128 standing: {n} periods of min {lo} median {med} max {hi} µs ({late} over \
          {LATE_PERIOD_US} µs); compute cycles min {clo} median {cmed} max {chi}"

@@ -164,7 +164,11 @@ impl ActuatorLag {
             step,
             mean,
             end_over_mean: if mean < 1.0 { step / (1.0 - mean) } else { 0.0 },
-            decay: if lagged { libm::expf(-period / tau) } else { 0.0 },
+            decay: if lagged {
+                libm::expf(-period / tau)
+            } else {
+                0.0
+            },
             inv_tau: if lagged { 1.0 / tau } else { 0.0 },
         }
     }
