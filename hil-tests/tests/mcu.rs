@@ -323,24 +323,31 @@ fn mil_driver() -> Option<PathBuf> {
     )
 }
 
-/// One run of the ATmega128 image under simavr: (summary, telemetry, driver's stdout).
-fn avr_run(driver: &Path, elf: &Path, out: &Path) -> (serde_json::Value, Vec<u8>, String) {
+/// The simavr driver on `elf` (with `options` first) against `brail serve`, the telemetry
+/// and the cycle counts into `out` (telemetry.bin, cycles.txt), serve's jump into out/jump.
+fn mil_run(driver: &Path, elf: &Path, out: &Path, options: &[&str]) -> std::process::Output {
     std::fs::create_dir_all(out).expect("output directory");
     let serve = format!(
         "{} serve --pty --lockstep --out {}",
         brail().display(),
         out.join("jump").display()
     );
-    let tele = out.join("telemetry.bin");
-    let run = Command::new(driver)
+    Command::new(driver)
+        .args(options)
         .arg("--telemetry")
-        .arg(&tele)
+        .arg(out.join("telemetry.bin"))
         .arg("--cycles")
         .arg(out.join("cycles.txt"))
         .arg(elf)
         .arg(serve)
         .output()
-        .expect("the simavr driver runs");
+        .expect("the simavr driver runs")
+}
+
+/// One run of the ATmega128 image under simavr: (summary, telemetry, driver's stdout).
+fn avr_run(driver: &Path, elf: &Path, out: &Path) -> (serde_json::Value, Vec<u8>, String) {
+    let tele = out.join("telemetry.bin");
+    let run = mil_run(driver, elf, out, &[]);
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         run.status.success(),
@@ -427,21 +434,7 @@ fn atmega128_stands_under_simavr_in_lockstep() {
         return;
     };
     let out = root().join("target/mcu/atmega128-stand");
-    std::fs::create_dir_all(&out).expect("output directory");
-    let serve = format!(
-        "{} serve --pty --lockstep --out {}",
-        brail().display(),
-        out.join("jump").display()
-    );
-    let run = Command::new(&driver)
-        .args(["--max-seconds", "1.0", "--telemetry"])
-        .arg(out.join("telemetry.bin"))
-        .arg("--cycles")
-        .arg(out.join("cycles.txt"))
-        .arg(&elf)
-        .arg(serve)
-        .output()
-        .expect("the simavr driver runs");
+    let run = mil_run(&driver, &elf, &out, &["--max-seconds", "1.0"]);
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     // Standing has no end of its own: the run stops at the emulated-time limit.
     let stderr = String::from_utf8_lossy(&run.stderr);
