@@ -97,8 +97,8 @@ impl<S: Scalar> Model<S> {
         let (s01, s02, s03) = (s(0, 1), s(0, 2), s(0, 3));
         let (s12, s13, s23) = (s(1, 2), s(1, 3), s(2, 3));
         // The pairs (j, k) in the order j < k, row by row, each adding to h_j and taking from
-        // h_k; written out with constant indices (as loops, their index arithmetic was a
-        // third of the cost on the ATmega128).
+        // h_k; written out with constant indices (the loops' index arithmetic is dear on the
+        // ATmega128: docs/firmware.md §10, round 12).
         let mut h = [S::ZERO; 4];
         h[0] += s01 * sq[1];
         h[1] -= s01 * sq[0];
