@@ -151,24 +151,26 @@ const NEAR_PERIOD: f32 = 0.25;
 
 impl ActuatorLag {
     fn new(tau: f32, period: f32) -> Self {
-        let step = lag_step(tau, period);
-        let mean = if tau > 0.0 && period > 0.0 {
-            tau / period * (1.0 - libm::expf(-period / tau))
+        let lagged = tau > 0.0 && period > 0.0;
+        // e^(−T/τ) once: the step, the mean and the decay are all made from it.
+        let decay = if lagged {
+            libm::expf(-period / tau)
         } else {
             0.0
         };
-        let lagged = tau > 0.0 && period > 0.0;
+        let step = if lagged {
+            1.0 - decay
+        } else {
+            lag_step(tau, period)
+        };
+        let mean = if lagged { tau / period * step } else { 0.0 };
         ActuatorLag {
             tau,
             period,
             step,
             mean,
             end_over_mean: if mean < 1.0 { step / (1.0 - mean) } else { 0.0 },
-            decay: if lagged {
-                libm::expf(-period / tau)
-            } else {
-                0.0
-            },
+            decay,
             inv_tau: if lagged { 1.0 / tau } else { 0.0 },
         }
     }
