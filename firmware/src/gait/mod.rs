@@ -82,7 +82,7 @@ impl<S: Scalar> PhaseGait<S> {
     /// the difference (~2 k cycles a period on the ATmega128), and no cancellation of two
     /// rates a period apart. θ and θ̇ are [`Self::position_and_rate`]'s, bit for bit.
     pub fn over_period(&self, t: S, period: S) -> Reference<S> {
-        let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
+        let (two, three) = (S::from_f64(2.0), S::from_f64(3.0));
         let s1 = two * t + period;
         let s2 = three * t * (t + period) + period * period;
         let mut r = Reference {
@@ -92,9 +92,9 @@ impl<S: Scalar> PhaseGait<S> {
         };
         for j in 0..3 {
             let a = &self.coeffs[j];
-            let (k2, k3, k4) = (two * a[2], three * a[3], four * a[4]);
-            r.theta_dot[j] = ((k4 * t + k3) * t + k2) * t + a[1];
-            r.theta_ddot[j] = k2 + k3 * s1 + k4 * s2;
+            let k = rate_coeffs(a);
+            r.theta_dot[j] = rate_at(a, &k, t);
+            r.theta_ddot[j] = k[0] + k[1] * s1 + k[2] * s2;
         }
         r
     }
@@ -124,10 +124,9 @@ impl<S: Scalar> PhaseGait<S> {
 
     /// θ̇_b^d(t) alone.
     pub fn rate(&self, t: S) -> [S; 3] {
-        let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
         core::array::from_fn(|j| {
             let a = &self.coeffs[j];
-            ((four * a[4] * t + three * a[3]) * t + two * a[2]) * t + a[1]
+            rate_at(a, &rate_coeffs(a), t)
         })
     }
 }
@@ -135,6 +134,18 @@ impl<S: Scalar> PhaseGait<S> {
 /// One joint's quartic (22) at t.
 fn position<S: Scalar>(a: &[S; 5], t: S) -> S {
     (((a[4] * t + a[3]) * t + a[2]) * t + a[1]) * t + a[0]
+}
+
+/// The quartic's rate coefficients (2a2, 3a3, 4a4), which [`PhaseGait::over_period`] also
+/// takes its mean acceleration from.
+fn rate_coeffs<S: Scalar>(a: &[S; 5]) -> [S; 3] {
+    let (two, three, four) = (S::from_f64(2.0), S::from_f64(3.0), S::from_f64(4.0));
+    [two * a[2], three * a[3], four * a[4]]
+}
+
+/// One joint's rate at t from its coefficients and their [`rate_coeffs`] `k`.
+fn rate_at<S: Scalar>(a: &[S; 5], k: &[S; 3], t: S) -> S {
+    ((k[2] * t + k[1]) * t + k[0]) * t + a[1]
 }
 
 /// A whole jump: the takeoff, flight and touchdown gaits and the schedule between them.
