@@ -502,3 +502,46 @@ fn a_kept_midpoint_stage_is_the_one_made_there() {
         "{kept_up} {kept_down} {not_kept}"
     );
 }
+
+/// A flight period's span (`Observer::flight_span`, Simpson's rule at the exact midpoint):
+/// over flight-sized paths (joint rates to 25 rad/s, the firmware jump's flight reaches
+/// 24.6; |L| to 0.1, its σ in flight is within ±0.099) its θ1 change stays within 5e-5 rad
+/// of the θ̇1 integral by a 64-interval composite Simpson (measured: 2.2e-5 rad), ≤ 1e-3 rad
+/// over the jump's 20 flight periods even were the errors all of one sign. The midpoint's
+/// M_f row as the mean of the ends' (one shape evaluation fewer, ≈ −9 k cycles a ballistic
+/// period on the ATmega128) measured 2.2e-3 rad here: not taken (docs/firmware.md §10).
+#[test]
+fn a_flight_span_is_within_5e_5_rad_of_a_fine_quadrature() {
+    let m = model();
+    let mut worst = 0.0f32;
+    for k in 0..2000u32 {
+        let u = |i: u32| unit(k, i);
+        let h = 0.01;
+        let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
+        let omega0: [f32; 3] = core::array::from_fn(|j| 25.0 * u(3 + j as u32));
+        let omega1: [f32; 3] = core::array::from_fn(|j| 25.0 * u(6 + j as u32));
+        let theta1: [f32; 3] =
+            core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
+        let path = ShapePath::hermite(h, theta0, omega0, theta1, omega1);
+        let l = 0.1 * u(9);
+        let rate = |s: f32| {
+            let (tb, wb) = path.at(s);
+            row_rate(&shape_terms(&m, &tb, Rows::Flight).mf, l, &wb)
+        };
+        let n = 64;
+        let fine: f32 = (0..n)
+            .map(|i| {
+                let (a, b) = (i as f32 / n as f32, (i + 1) as f32 / n as f32);
+                simpson(h / n as f32, rate(a), rate(0.5 * (a + b)), rate(b))
+            })
+            .sum();
+        let exact = simpson(h, rate(0.0), rate(0.5), rate(1.0));
+        let o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
+        let (span, _) = o.flight_span(&m, &path, l);
+        // The same rule as `flight_quadrature` over the whole period.
+        assert_eq!(span.to_bits(), exact.to_bits(), "case {k}");
+        worst = worst.max((span - fine).abs());
+    }
+    std::eprintln!("flight span θ1 error against 64 intervals: {worst:e} rad");
+    assert!(worst < 5e-5, "{worst:e}");
+}
