@@ -86,6 +86,21 @@ impl<S: Scalar> Model<S> {
         theta1_dot * (c1 * r0[0] - s1 * r0[1]) + s1 * v0[0] + c1 * v0[1]
     }
 
+    /// The CM position and velocity of a shape turned by θ1 about the toe, from the shape's
+    /// CM `r0` and its velocity `v0` at θ1 = 0 (as for [`Self::turned_cm_velocity_y`]):
+    /// r = R(θ1) r0, v = R(θ1) v0 + θ̇1 (−r_y, r_x). [`Self::center_of_mass`] and
+    /// [`Self::cm_velocity`] of the whole configuration, for one sin/cos instead of four
+    /// and the Jacobian.
+    pub fn turned_cm(r0: Point<S>, v0: Point<S>, theta1: S, theta1_dot: S) -> (Point<S>, Point<S>) {
+        let (s1, c1) = theta1.sin_cos();
+        let r = [c1 * r0[0] - s1 * r0[1], s1 * r0[0] + c1 * r0[1]];
+        let v = [
+            c1 * v0[0] - s1 * v0[1] - theta1_dot * r[1],
+            s1 * v0[0] + c1 * v0[1] + theta1_dot * r[0],
+        ];
+        (r, v)
+    }
+
     /// CM velocity relative to the toe, eq. (3).
     pub fn cm_velocity(&self, cfg: &Configuration<S>, theta_dot: &Vec4<S>) -> Point<S> {
         let [jx, jy] = self.cm_jacobian(cfg);

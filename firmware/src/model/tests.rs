@@ -157,6 +157,21 @@ proptest! {
     }
 
     #[test]
+    fn the_turned_shape_has_the_cm_of_the_configuration(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0)) {
+        let m = model();
+        let shape = Configuration::of_shape(&[theta[1], theta[2], theta[3]]);
+        let r0 = m.center_of_mass(&shape);
+        let v0 = m.shape_cm_velocity(&shape, &[w[1], w[2], w[3]]);
+        let (r, v) = Model::turned_cm(r0, v0, theta[0], w[0]);
+        let cfg = Configuration::new(&theta);
+        let (r_want, v_want) = (m.center_of_mass(&cfg), m.cm_velocity(&cfg, &w));
+        for k in 0..2 {
+            prop_assert!((r[k] - r_want[k]).abs() < 1e-12, "r {k}: {} vs {}", r[k], r_want[k]);
+            prop_assert!((v[k] - v_want[k]).abs() < 1e-12 * (1.0 + v_want[k].abs()), "v {k}: {} vs {}", v[k], v_want[k]);
+        }
+    }
+
+    #[test]
     fn sigma_is_first_row_of_mass_matrix(theta in angles(), w in prop::array::uniform4(-20.0f64..20.0)) {
         let m = model();
         let cfg = Configuration::new(&theta);
