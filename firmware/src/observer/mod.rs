@@ -319,14 +319,16 @@ fn terms_of(model: &Model<f32>, cfg: &Configuration<f32>, rows: Rows) -> ShapeTe
     }
 }
 
-/// A stage of the liftoff test made at `s` into `out`, and the shape CM's velocity there
-/// (θ1 = 0), both from one configuration (out of line: that stays out of `liftoff_period`'s frame, on the
+/// A stage of the liftoff test made at `s` into `out`, with both rows (M_f's for a take-off
+/// there or from there, [`Observer::take_off_at`]: ≈ 1.5 k cycles on the ATmega128 against a
+/// shape evaluation's ≈ 19 k), and the shape CM's velocity there (θ1 = 0), both from one
+/// configuration (out of line: that stays out of `liftoff_period`'s frame, on the
 /// ATmega128's deepest stack path).
 #[inline(never)]
 fn liftoff_stage(model: &Model<f32>, path: &ShapePath, s: f32, out: &mut Stage) -> [f32; 2] {
     let (tb, wb) = path.at(s);
     let cfg = Configuration::of_shape(&tb);
-    *out = (terms_of(model, &cfg, Rows::Stance), wb, tb);
+    *out = (terms_of(model, &cfg, Rows::Both), wb, tb);
     model.shape_cm_velocity(&cfg, &wb)
 }
 
@@ -398,25 +400,31 @@ impl Observer {
         }
     }
 
-    /// The takeoff: from the stance estimate at the current sample, L_cm = σ − m (r × v) and
-    /// the CM's position and velocity J θ̇ (3) relative to the toe become the flight's. Out of
-    /// line: its configuration and rows stay out of the take-off's frame, which is on the
-    /// ATmega128's deepest stack path (the liftoff test).
+    /// The takeoff at a stage of the liftoff test, with the shape CM's velocity `v0` there:
+    /// from the stance estimate, L_cm = M_f,1 θ̇ and the CM's position and velocity (3)
+    /// relative to the toe become the flight's. M_f's row is the stage's (M_f does not depend
+    /// on θ1) and the CM is the stage's shape CM turned by θ1 ([`Model::turned_cm`]): one
+    /// sin/cos, where the configuration at θ1, its CM, Jacobian and M_f row took ≈ 17 k
+    /// cycles on the ATmega128. Out of line: its temporaries stay out of the take-off's
+    /// frame, which is on the ATmega128's deepest stack path (the liftoff test).
     #[inline(never)]
-    pub fn enter_flight(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
+    fn enter_flight(&mut self, model: &Model<f32>, at: &Stage, v0: [f32; 2]) {
         if !self.mode.is_stance() {
             return;
         }
-        let theta1_dot = self.rate(model, theta_b, omega_b);
-        let theta = [self.theta1, theta_b[0], theta_b[1], theta_b[2]];
-        let theta_dot = [theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
-        let cfg = Configuration::new(&theta);
-        let r = model.center_of_mass(&cfg);
-        let v = model.cm_velocity(&cfg, &theta_dot);
-        let mf = model.flight_first_row(&cfg);
-        let mut l = 0.0;
-        for c in 0..4 {
-            l += mf[c] * theta_dot[c];
+        let (t, omega_b, theta_b) = at;
+        let theta1_dot = self.stance_rate(t, omega_b);
+        let (r, v) = Model::turned_cm([t.x0, t.y0], v0, self.theta1, theta1_dot);
+        let made;
+        let mf = if t.rows.has(Rows::Flight) {
+            &t.mf
+        } else {
+            made = shape_terms(model, theta_b, Rows::Flight).mf;
+            &made
+        };
+        let mut l = mf[0] * theta1_dot;
+        for j in 0..JOINT_COUNT {
+            l += mf[j + 1] * omega_b[j];
         }
         self.mode = ContactMode::Flight;
         self.momentum = l;
@@ -738,6 +746,12 @@ impl Observer {
         // deepest stack path.
         let s_mid = 0.5 * (s_a + s_b);
         let mid_from_ends = midpoint == Midpoint::MeanOfEnds;
+        // A midpoint to keep is the liftoff test's: with M_f's row too, for a take-off.
+        let mid_rows = if keep_mid.is_some() {
+            Rows::Both
+        } else {
+            Rows::Stance
+        };
         let made;
         let first = match start {
             Some(stage) => stage,
@@ -762,14 +776,14 @@ impl Observer {
             let (tb, wb) = path.at(s_mid);
             (ShapeTerms::midpoint(&first.0, &last.0), wb, tb)
         } else {
-            self.stage(model, path, s_mid, Rows::Stance)
+            self.stage(model, path, s_mid, mid_rows)
         };
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
         let mut end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
         let mut exact_mid = !heel_down && !mid_from_ends;
         if heel_down && end.0 > eq && !mid_from_ends {
-            mid = self.stage(model, path, s_mid, Rows::Stance);
+            mid = self.stage(model, path, s_mid, mid_rows);
             end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
             exact_mid = true;
         }
@@ -817,7 +831,8 @@ impl Observer {
         let mut b: Stage = a;
         // A half's exact midpoint: the end of the quarter that refines it, if it fails.
         let mut m: Stage = a;
-        let mut vy_a = self.stance_cm_velocity_y(&a, &shape_cm_velocity(model, &a));
+        let mut v0_a = shape_cm_velocity(model, &a);
+        let mut vy_a = self.stance_cm_velocity_y(&a, &v0_a);
         for s_a in [0.0, 0.5] {
             let half = (s_a, s_a + 0.5);
             let v0_b = liftoff_stage(model, path, half.1, &mut b);
@@ -832,7 +847,7 @@ impl Observer {
                 Some(&mut m),
             );
             match fell {
-                Some(vy_b) => (a, vy_a) = (b, vy_b),
+                Some(vy_b) => (a, vy_a, v0_a) = (b, vy_b, v0_b),
                 None => {
                     let quarter = (s_a, s_a + 0.25);
                     let v0_m = if kept {
@@ -842,9 +857,14 @@ impl Observer {
                     };
                     let mean = Midpoint::MeanOfEnds;
                     let end = (&m, v0_m);
+                    let (s_m, s_b) = (quarter.1, half.1);
                     match self.liftoff_interval(model, path, quarter, (&a, vy_a), end, mean, None) {
-                        (Some(_), _) => self.take_off_at(model, path, quarter.1, &m),
-                        (None, _) => self.take_off_at(model, path, s_a, &a),
+                        (Some(_), _) => {
+                            self.take_off_at(model, path, (s_m, &m, v0_m), [(s_b, &b); 2])
+                        }
+                        (None, _) => {
+                            self.take_off_at(model, path, (s_a, &a, v0_a), [(s_m, &m), (s_b, &b)])
+                        }
                     }
                     return None;
                 }
@@ -880,15 +900,33 @@ impl Observer {
         (Some(vy_b), kept)
     }
 
-    /// The flight from `s_a` (the stage `at`) to the period's end.
+    /// The flight from `s_a` (the stage `at`, its shape CM's velocity `v0`) to the period's
+    /// end: `flight_quadrature` over
+    /// (s_a, 1), bit for bit, with its midpoint's and end's terms taken from the liftoff
+    /// test's other stages `known` (at their s, made with both rows) where they are at those
+    /// points (none, one or both: up to two shape evaluations fewer, ≈ 19 k cycles each on
+    /// the ATmega128).
     #[inline(never)] // its temporaries stay out of liftoff_period's frame
-    fn take_off_at(&mut self, model: &Model<f32>, path: &ShapePath, s_a: f32, at: &Stage) {
-        // The stage's terms for the take-off's θ̇1 and the quadrature's start; the quadrature
-        // leaves the end's for θ̇1 at the end sample and the next period's start.
+    fn take_off_at(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        (s_a, at, v0): (f32, &Stage, [f32; 2]),
+        known: [(f32, &Stage); 2],
+    ) {
+        // The stage's terms for the quadrature's start; the quadrature leaves the end's for
+        // θ̇1 at the end sample and the next period's start.
         self.sample = Sample::Terms(at.2, at.0);
-        self.enter_flight(model, &at.2, &at.1);
+        self.enter_flight(model, at, v0);
         let l = self.momentum;
-        self.theta1 += self.flight_quadrature(model, path, (s_a, 1.0), l, Rows::Flight);
+        let f0 = if at.0.rows.has(Rows::Flight) {
+            row_rate(&at.0.mf, l, &at.1)
+        } else {
+            self.flight_rate_at(model, path, s_a, l, None)
+        };
+        let fm = self.known_flight_rate(model, path, 0.5 * (s_a + 1.0), l, known, None);
+        let f1 = self.known_flight_rate(model, path, 1.0, l, known, Some(Rows::Flight));
+        self.theta1 += simpson((1.0 - s_a) * path.h, f0, fm, f1);
         let (cm, v) = ballistic(model, self.cm, self.cm_velocity, (1.0 - s_a) * path.h);
         self.cm = cm;
         self.cm_velocity = v;
@@ -900,12 +938,17 @@ impl Observer {
     /// velocity `v0` there ([`Model::turned_cm_velocity_y`]).
     fn stance_cm_velocity_y(&self, at: &Stage, v0: &[f32; 2]) -> f32 {
         let (t, omega_b, _) = at;
-        // The liftoff test runs in the stance modes only: the heel down holds θ1.
-        let theta1_dot = match self.mode {
+        let theta1_dot = self.stance_rate(t, omega_b);
+        Model::turned_cm_velocity_y([t.x0, t.y0], *v0, self.theta1, theta1_dot)
+    }
+
+    /// θ̇1 in stance at a stage, from its terms ([`Self::rate`]'s): the liftoff test runs in
+    /// the stance modes only, and the heel down holds θ1.
+    fn stance_rate(&self, t: &ShapeTerms, omega_b: &Shape) -> f32 {
+        match self.mode {
             ContactMode::HeelUp => row_rate(&t.ms, self.momentum, omega_b),
             _ => 0.0,
-        };
-        Model::turned_cm_velocity_y([t.x0, t.y0], *v0, self.theta1, theta1_dot)
+        }
     }
 
     /// A flight period up to the touchdown (toe or heel) located inside it, if any: the impact
@@ -1008,6 +1051,31 @@ impl Observer {
         let fm = self.flight_rate_at(model, path, 0.5 * (s_a + s_b), l, None);
         let f1 = self.flight_rate_at(model, path, s_b, l, Some(end_rows));
         simpson((s_b - s_a) * path.h, f0, fm, f1)
+    }
+
+    /// [`Self::flight_rate_at`], from a stage of `known` when one is at `s` with M_f's row (the
+    /// same values).
+    fn known_flight_rate(
+        &mut self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        s: f32,
+        l: f32,
+        known: [(f32, &Stage); 2],
+        keep: Option<Rows>,
+    ) -> f32 {
+        match known
+            .iter()
+            .find(|(at, k)| *at == s && k.0.rows.has(Rows::Flight))
+        {
+            Some((_, (t, wb, tb))) => {
+                if keep.is_some() {
+                    self.sample = Sample::Terms(*tb, *t);
+                }
+                row_rate(&t.mf, l, wb)
+            }
+            None => self.flight_rate_at(model, path, s, l, keep),
+        }
     }
 
     /// θ̇1 in flight at the path's point `s` (the sample's terms when they are of its shape);

@@ -545,3 +545,55 @@ fn a_flight_span_is_within_5e_5_rad_of_a_fine_quadrature() {
     std::eprintln!("flight span θ1 error against 64 intervals: {worst:e} rad");
     assert!(worst < 5e-5, "{worst:e}");
 }
+
+/// The take-off's flight quadrature takes its midpoint's and end's terms from the liftoff
+/// test's stages where they are at those points: the same θ1, momentum, CM and sample (its
+/// M_f row and CM), bit for bit, as with every point evaluated (no stage known), for each take-off point the
+/// liftoff test can choose and the stages it then holds.
+#[test]
+fn a_take_off_from_the_known_stages_is_the_evaluated_one() {
+    let m = model();
+    for k in 0..400u32 {
+        let (theta0, path) = jump_sized_path(k);
+        // (take-off point, the stages beside it: (s, made there)).
+        for (s_a, others) in [
+            (0.0, [0.25, 0.5]),
+            (0.25, [0.5, 0.5]),
+            (0.5, [0.75, 1.0]),
+            (0.75, [1.0, 1.0]),
+        ] {
+            let stage_at = |s: f32| {
+                let mut st = (shape_terms(&m, &POSTURE, Rows::Stance), [0.0; 3], POSTURE);
+                let v0 = liftoff_stage(&m, &path, s, &mut st);
+                (st, v0)
+            };
+            let (at, v0) = stage_at(s_a);
+            let (x, y) = (stage_at(others[0]).0, stage_at(others[1]).0);
+            let run = |known: [(f32, &Stage); 2]| {
+                let mut o = Observer::at_rest(ObserverConfig::default(), &m, &theta0);
+                o.mode = ContactMode::HeelUp;
+                o.theta1 = 0.05 + 0.03 * unit(k, 9);
+                o.momentum = 0.3 * unit(k, 10);
+                o.take_off_at(&m, &path, (s_a, &at, v0), known);
+                // The sample's flight terms (a known end keeps its stance row too).
+                let Sample::Terms(tb, t) = o.sample else {
+                    panic!("no sample")
+                };
+                let sample = (tb, t.rows.has(Rows::Flight), t.mf, t.x0, t.y0);
+                (
+                    o.theta1.to_bits(),
+                    o.momentum.to_bits(),
+                    o.cm,
+                    o.cm_velocity,
+                    sample,
+                )
+            };
+            let nowhere = [(-1.0, &at); 2];
+            assert_eq!(
+                run([(others[0], &x), (others[1], &y)]),
+                run(nowhere),
+                "{k} {s_a}"
+            );
+        }
+    }
+}
