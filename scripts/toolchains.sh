@@ -77,6 +77,7 @@ ensure_emulators() {
 
 # The simavr lockstep driver (tools/simavr/mil.c, docs/firmware.md §MCU-in-the-loop).
 build_mil_driver() {
+  mkdir -p target # a fresh checkout has none before its first cargo build
   gcc -O2 -Wall -Wextra -o target/mil tools/simavr/mil.c \
     -I/usr/include/simavr -lsimavr -lelf
   # The cycle counter, for the chip-against-host check of the synthetic image.
