@@ -901,11 +901,10 @@ impl Observer {
     }
 
     /// The flight from `s_a` (the stage `at`, its shape CM's velocity `v0`) to the period's
-    /// end: `flight_quadrature` over
-    /// (s_a, 1), bit for bit, with its midpoint's and end's terms taken from the liftoff
-    /// test's other stages `known` (at their s, made with both rows) where they are at those
-    /// points (none, one or both: up to two shape evaluations fewer, ≈ 19 k cycles each on
-    /// the ATmega128).
+    /// end: `flight_quadrature` over (s_a, 1), bit for bit, with its midpoint's and end's
+    /// terms taken from the liftoff test's other stages `known` (at their s, made with both
+    /// rows) where they are at those points (none, one or both: up to two shape evaluations
+    /// fewer, ≈ 19 k cycles each on the ATmega128).
     #[inline(never)] // its temporaries stay out of liftoff_period's frame
     fn take_off_at(
         &mut self,
@@ -1037,8 +1036,8 @@ impl Observer {
     /// ∫ θ̇1 ds·h over [s_a, s_b] in flight (θ̇1 does not depend on θ1: Simpson's rule, which
     /// is what RK4 reduces to), the start's terms from the sample when it is of that shape,
     /// and the end's left as the sample (a contact's, when `s_b` is one). The three points
-    /// are evaluated out of line, so that no stage is in this frame (the liftoff test's
-    /// take-off is on the ATmega128's deepest stack path).
+    /// are evaluated out of line, so that no stage is in this frame (a flight period's
+    /// contact and the interval after it are deep stack paths on the ATmega128).
     fn flight_quadrature(
         &mut self,
         model: &Model<f32>,
@@ -1104,7 +1103,7 @@ impl Observer {
     /// of `flight_period`'s frame, which is live during the impact's. Kept beside
     /// `flight_quadrature(.., (0.0, 1.0), ..)`, which gives the same values: its three points
     /// in one frame cost 2.5 k cycles a ballistic period less than that one's out-of-line
-    /// points (which its take-off caller needs for the stack).
+    /// points (which its contact caller keeps out of its frame).
     #[inline(never)]
     fn flight_span(&self, model: &Model<f32>, path: &ShapePath, l: f32) -> (f32, ShapeTerms) {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
