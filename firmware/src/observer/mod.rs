@@ -913,16 +913,11 @@ impl Observer {
         (s_a, at, v0): (f32, &Stage, [f32; 2]),
         known: [(f32, &Stage); 2],
     ) {
-        // The stage's terms for the quadrature's start; the quadrature leaves the end's for
-        // θ̇1 at the end sample and the next period's start.
-        self.sample = Sample::Terms(at.2, at.0);
         self.enter_flight(model, at, v0);
         let l = self.momentum;
-        let f0 = if at.0.rows.has(Rows::Flight) {
-            row_rate(&at.0.mf, l, &at.1)
-        } else {
-            self.flight_rate_at(model, path, s_a, l, None)
-        };
+        // The start from the take-off stage; the end's terms are left as the sample, for θ̇1
+        // at the end sample and the next period's start.
+        let f0 = self.known_flight_rate(model, path, s_a, l, [(s_a, at); 2], None);
         let fm = self.known_flight_rate(model, path, 0.5 * (s_a + 1.0), l, known, None);
         let f1 = self.known_flight_rate(model, path, 1.0, l, known, Some(Rows::Flight));
         self.theta1 += simpson((1.0 - s_a) * path.h, f0, fm, f1);

@@ -340,11 +340,16 @@ fn unit(k: u32, i: u32) -> f32 {
 /// Case k of a fixed set of 10 ms shape paths around the stance posture, with rates of a
 /// jump's size (to 15 rad/s): (θ_b at the start, the path).
 fn jump_sized_path(k: u32) -> ([f32; 3], ShapePath) {
+    path_with_rates(k, 15.0)
+}
+
+/// [`jump_sized_path`] with joint rates to `max_rate` (rad/s).
+fn path_with_rates(k: u32, max_rate: f32) -> ([f32; 3], ShapePath) {
     let u = |i: u32| unit(k, i);
     let h = 0.01;
     let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
-    let omega0: [f32; 3] = core::array::from_fn(|j| 15.0 * u(3 + j as u32));
-    let omega1: [f32; 3] = core::array::from_fn(|j| 15.0 * u(6 + j as u32));
+    let omega0: [f32; 3] = core::array::from_fn(|j| max_rate * u(3 + j as u32));
+    let omega1: [f32; 3] = core::array::from_fn(|j| max_rate * u(6 + j as u32));
     let theta1: [f32; 3] = core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
     (
         theta0,
@@ -515,15 +520,9 @@ fn a_flight_span_is_within_5e_5_rad_of_a_fine_quadrature() {
     let m = model();
     let mut worst = 0.0f32;
     for k in 0..2000u32 {
-        let u = |i: u32| unit(k, i);
         let h = 0.01;
-        let theta0: [f32; 3] = core::array::from_fn(|j| POSTURE[j] + 0.3 * u(j as u32));
-        let omega0: [f32; 3] = core::array::from_fn(|j| 25.0 * u(3 + j as u32));
-        let omega1: [f32; 3] = core::array::from_fn(|j| 25.0 * u(6 + j as u32));
-        let theta1: [f32; 3] =
-            core::array::from_fn(|j| theta0[j] + 0.5 * h * (omega0[j] + omega1[j]));
-        let path = ShapePath::hermite(h, theta0, omega0, theta1, omega1);
-        let l = 0.1 * u(9);
+        let (theta0, path) = path_with_rates(k, 25.0);
+        let l = 0.1 * unit(k, 9);
         let rate = |s: f32| {
             let (tb, wb) = path.at(s);
             row_rate(&shape_terms(&m, &tb, Rows::Flight).mf, l, &wb)
@@ -548,8 +547,8 @@ fn a_flight_span_is_within_5e_5_rad_of_a_fine_quadrature() {
 
 /// The take-off's flight quadrature takes its midpoint's and end's terms from the liftoff
 /// test's stages where they are at those points: the same θ1, momentum, CM and sample (its
-/// M_f row and CM), bit for bit, as with every point evaluated (no stage known), for each take-off point the
-/// liftoff test can choose and the stages it then holds.
+/// M_f row and CM), bit for bit, as with every point evaluated (no stage known), for each
+/// take-off point the liftoff test can choose and the stages it then holds.
 #[test]
 fn a_take_off_from_the_known_stages_is_the_evaluated_one() {
     let m = model();
