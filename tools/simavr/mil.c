@@ -20,7 +20,10 @@
  * at which the pin first rose ("period entry N bytes below RAMEND": where the image calls
  * `Firmware::period`). With --profile, the compute parts of periods FIRST..LAST (0-based)
  * as profile.c's call paths, to FILE (tools/simavr/profile.py): the product loop's periods
- * at the chip's own pace, which the synthetic image does not reach. */
+ * at the chip's own pace, which the synthetic image does not reach; with MIL_PROFILE_BUS set
+ * in the environment, the parts outside them (the bus transactions, the telemetry); with
+ * MIL_PROFILE_GAP as well, only the master's time from each reply's last byte to its next
+ * instruction. */
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -91,6 +94,9 @@ static void on_bus_tx(struct avr_irq_t *irq, uint32_t value, void *param) {
  * on the chip, which simavr's deep FIFO hides. */
 static avr_uart_t *bus_uart;
 static unsigned max_waiting, reply_waiting, replies, overrun_replies;
+/* From a reply's last byte raised to the next DE rise: the master's own time between a
+ * reply and its next instruction (MIL_PROFILE_GAP profiles it). */
+static int in_gap;
 
 static avr_cycle_count_t raise_reply(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)param, (void)when;
@@ -106,6 +112,7 @@ static avr_cycle_count_t raise_reply(avr_t *a, avr_cycle_count_t when, void *par
         if (reply_next + 1 == reply_len) {
             replies++;
             overrun_replies += reply_waiting > 3;
+            in_gap = 1;
         }
         avr_raise_irq(bus_rx, reply[reply_next++]);
     }
@@ -191,6 +198,8 @@ static void turn(void) {
 
 static void on_de(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq, (void)param;
+    if (value)
+        in_gap = 0;
     if (!value && burst_len && !done)
         turn();
 }
@@ -299,6 +308,11 @@ int main(int argc, char **argv) {
     }
     signal(SIGPIPE, SIG_IGN);
     trace = getenv("MIL_TRACE") != NULL;
+    /* MIL_PROFILE_BUS: profile the rest of the periods instead (the pin low: the SYNC_WRITE
+     * and telemetry of period N-1, the wait for the tick, the READs of period N). */
+    int profile_bus = getenv("MIL_PROFILE_BUS") != NULL;
+    /* MIL_PROFILE_GAP: only from each reply's last byte to the next DE rise (within those). */
+    int profile_gap = getenv("MIL_PROFILE_GAP") != NULL;
     elf_firmware_t fw;
     avr = load_atmega128(argv[i], &fw);
     /* No host sleeps while the firmware polls, no console echo of the UARTs. */
@@ -329,7 +343,8 @@ int main(int argc, char **argv) {
     struct call_profile profile = {0};
     while (!done && avr->cycle < limit) {
         /* `count` is the number of compute parts ended: the one under way while `high`. */
-        int profiled = profile_path && high && count >= profile_first && count <= profile_last;
+        int profiled = profile_path && high != profile_bus && count >= profile_first &&
+                       count <= profile_last && (!profile_gap || in_gap);
         uint32_t pc = avr->pc;
         int depth = st.depth;
         avr_cycle_count_t before = avr->cycle;
