@@ -230,6 +230,45 @@ fn retries_cure_byte_errors() {
     assert!(r.fault.is_none());
 }
 
+/// Each READ goes out as soon as the previous reply is in (docs/firmware.md §10, round 14),
+/// but a failed READ is retried before the next servo's: on a noisy line the READs of a
+/// period still go to the servos in the configuration's order, each servo's retries
+/// together (as the servos decoded them: a request the line corrupted is not counted).
+#[test]
+fn retries_come_before_the_next_servos_read() {
+    use brail_protocol::decoder::{Decoder, Event, Mode};
+    use brail_protocol::Instruction;
+    let mut c = HilConfig::default();
+    let (bus, mut m) = started(&c);
+    c.faults = LinkFaults::byte_errors(0.003, 3);
+    bus.borrow_mut().set_faults(c.faults.clone());
+    let ids = c.bus.ids;
+    let mut retried = 0;
+    for _ in 0..300 {
+        let t0 = bus.borrow().now();
+        bus.borrow_mut().tap = Some(Vec::new());
+        m.read_feedback();
+        m.write_commands(&[0; 6]).unwrap();
+        bus.borrow_mut().advance_to(t0 + 10_000_000);
+        let tap = bus.borrow_mut().tap.take().unwrap_or_default();
+        // The master's bytes as the servos decoded them (a corrupted request is not a READ).
+        let mut reads = Vec::new();
+        let mut d = Decoder::<64>::new(Mode::Instruction);
+        for &(at, from_master, b) in &tap {
+            if from_master {
+                if let Some(Ok(Event::Instruction(p))) = d.push(b, (at / 1000) as u32) {
+                    if matches!(p.instruction, Instruction::Read { .. }) {
+                        reads.push(ids.iter().position(|&id| id == p.id).expect("a known ID"));
+                    }
+                }
+            }
+        }
+        assert!(reads.windows(2).all(|w| w[0] <= w[1]), "{reads:?}");
+        retried += reads.windows(2).filter(|w| w[0] == w[1]).count();
+    }
+    assert!(retried > 10, "READs retried in place: {retried}");
+}
+
 #[test]
 fn a_servo_falling_silent_is_timed_out_and_after_three_periods_torque_goes_off() {
     let c = HilConfig::default();

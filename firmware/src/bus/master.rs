@@ -90,7 +90,11 @@ where
         readings
     }
 
-    /// The period's READs into `self.report`.
+    /// The period's READs into `self.report`. Each READ's request goes out as soon as the
+    /// previous reply is in, before that reply's bookkeeping, which then overlaps the next
+    /// reply on the wire (docs/firmware.md §10, round 14). Not after a failed READ: its
+    /// bookkeeping may use the bus (a hardware fault's torque-off), and its retries come
+    /// first, so the order on the bus is the same.
     #[inline(never)] // its packet temporaries stay out of the caller's frame
     fn read_period(&mut self) {
         let timing = self.config.period.timing;
@@ -98,14 +102,22 @@ where
         self.period_start = start;
         let extended = self.config.period.voltage == VoltageRead::Extended;
         let len = if extended { 8 } else { 6 };
+        let mut sent = Some(self.request_feedback(0, len));
         for i in 0..SERVO_COUNT {
-            let id = self.config.ids.get(i).copied().unwrap_or(0);
+            let id = self.id(i);
             let mut buf = [0u8; 8];
             let attempts = self.attempts_left(start);
             let result = self.with_retries(i, attempts, |bus| {
                 let data = buf.get_mut(..len).unwrap_or(&mut []);
-                bus.read(id, ct::PRESENT_POSITION, data, &timing)
+                match sent.take() {
+                    Some(request) => request?,
+                    None => bus.request_read(id, ct::PRESENT_POSITION, len)?,
+                }
+                bus.read_reply(id, data, &timing)
             });
+            if i + 1 < SERVO_COUNT && result.is_ok() {
+                sent = Some(self.request_feedback(i + 1, len));
+            }
             self.record(i, result.map(|alarm| (alarm, buf, extended)));
         }
         if !extended {
@@ -113,6 +125,17 @@ where
         }
         self.report.read_time_us = elapsed_us(start, self.bus.now_us());
         self.check_silence();
+    }
+
+    /// The ID of servo `i` (0 for none: the configuration has six).
+    fn id(&self, i: usize) -> u8 {
+        self.config.ids.get(i).copied().unwrap_or(0)
+    }
+
+    /// Sends the feedback READ of servo `i` (`len` bytes from Present Position).
+    fn request_feedback(&mut self, i: usize, len: usize) -> Result<(), BusError<U::Error>> {
+        let id = self.id(i);
+        self.bus.request_read(id, ct::PRESENT_POSITION, len)
     }
 
     /// Sends the six Moving Speed values (wheel mode: bit 10 = CW, 0–1023 = fraction of the
@@ -227,7 +250,7 @@ where
     fn read_voltage_round_robin(&mut self, start: u32) {
         let i = self.round_robin % SERVO_COUNT;
         self.round_robin = (i + 1) % SERVO_COUNT;
-        let id = self.config.ids.get(i).copied().unwrap_or(0);
+        let id = self.id(i);
         let timing = self.config.period.timing;
         let attempts = self.attempts_left(start);
         let mut buf = [0u8; 2];

@@ -6,7 +6,7 @@ use super::clock::{Clock, Deadline};
 use super::config::Timing;
 use super::error::{BusError, REFUSAL_BITS};
 use brail_protocol::decoder::{Decoder, Event, Mode};
-use brail_protocol::packet::{encode_sync_write_u16, opcode};
+use brail_protocol::packet::{decode_status, encode_sync_write_u16, opcode};
 use brail_protocol::{encode_instruction, Instruction, StatusError, BROADCAST_ID};
 use embedded_hal::digital::OutputPin;
 use embedded_io::{Read, ReadReady, Write};
@@ -105,10 +105,34 @@ where
         out: &mut [u8],
         timing: &Timing,
     ) -> Result<StatusError, U> {
-        let length = u8::try_from(out.len()).map_err(|_| BusError::InvalidRequest)?;
+        self.request_read(id, address, out.len())?;
+        self.read_reply(id, out, timing)
+    }
+
+    /// [`Self::read`]'s request alone: READ `len` bytes at `address` of `id`. Its reply is
+    /// then collected by [`Self::read_reply`], before any other transaction. A READ of the
+    /// broadcast ID is refused: no servo answers one (\[UM\] §3-3).
+    pub fn request_read(&mut self, id: u8, address: u8, len: usize) -> Result<(), U> {
+        if id == BROADCAST_ID {
+            return Err(BusError::InvalidRequest);
+        }
+        let length = u8::try_from(len).map_err(|_| BusError::InvalidRequest)?;
         let read = Instruction::Read { address, length };
-        self.transact(id, &read, Ack::Required, out, timing)
-            .map(|e| e.unwrap_or(StatusError::NONE))
+        let n =
+            encode_instruction(id, &read, &mut self.tx).map_err(|_| BusError::InvalidRequest)?;
+        self.send(n)
+    }
+
+    /// The reply of `id` to the READ [`Self::request_read`] just sent: `out.len()` bytes
+    /// into `out` (written only on success), the servo's error byte returned.
+    pub fn read_reply(
+        &mut self,
+        id: u8,
+        out: &mut [u8],
+        timing: &Timing,
+    ) -> Result<StatusError, U> {
+        let deadline = Deadline::after(self.clock.now_us(), reply_timeout_us(out, timing));
+        self.receive(id, out, deadline, timing)
     }
 
     /// WRITE `data` at `address` of `id` (\[UM\] §3-5-2); `ack` says whether a status packet
@@ -181,8 +205,7 @@ where
         if ack == Ack::None || id == BROADCAST_ID {
             return Ok(None);
         }
-        let reply_bytes = 6 + out.len() as u32;
-        let deadline = Deadline::after(self.clock.now_us(), timing.reply_timeout_us(reply_bytes));
+        let deadline = Deadline::after(self.clock.now_us(), reply_timeout_us(out, timing));
         match self.receive(id, out, deadline, timing) {
             Ok(e) => Ok(Some(e)),
             Err(BusError::Timeout { .. }) if ack == Ack::Optional => Ok(None),
@@ -237,10 +260,26 @@ where
         limit: Deadline,
         timing: &Timing,
     ) -> Result<StatusError, U> {
+        let mut chunk = [0u8; 16];
+        // The reply's bytes collected first, when they fit: if they are exactly the reply
+        // (the rule on a good line), one slice decode takes it. On the ATmega128 that is
+        // ≈ 90 µs sooner after its last byte than the decoder's byte-by-byte path, which
+        // falls behind the wire (docs/firmware.md §10, round 14). Anything else (noise, a
+        // late or foreign packet, bytes missing at the deadline) goes through the decoder.
+        let mut held = 0;
+        if let Some(reply) = chunk.get_mut(..6 + out.len()) {
+            held = self.collect(reply, limit)?;
+            if held == reply.len() {
+                if let Ok(status) = decode_status(reply) {
+                    if let Verdict::Done(result) = classify(id, out)(Ok(Event::Status(status))) {
+                        return result.map_err(|e| e.into_error(id));
+                    }
+                }
+            }
+        }
         let mut deadline = limit;
         let mut garbage = false;
         let mut mismatched = false;
-        let mut chunk = [0u8; 16];
         let mut now = self.clock.now_us();
         loop {
             // The deadline is on the bytes' arrival, not on their decoding: bytes already
@@ -249,7 +288,11 @@ where
             // while waiting (≈ 150 cycles a reading on the ATmega128); a queued byte's time,
             // for the decoder's 100 ms inter-byte rule, is the last reading, older by at most
             // the queue's decoding.
-            if !self.uart.read_ready().map_err(BusError::Io)? {
+            let k = if held > 0 {
+                core::mem::take(&mut held)
+            } else if self.uart.read_ready().map_err(BusError::Io)? {
+                self.uart.read(&mut chunk).map_err(BusError::Io)?
+            } else {
                 now = self.clock.now_us();
                 if deadline.expired(now) {
                     return Err(if mismatched {
@@ -261,8 +304,7 @@ where
                     });
                 }
                 continue;
-            }
-            let k = self.uart.read(&mut chunk).map_err(BusError::Io)?;
+            };
             // The bytes read together, through the decoder's slice path (one gap check and
             // no queue for them all), one event at a time.
             let mut input = chunk.get(..k).unwrap_or(&[]);
@@ -282,6 +324,28 @@ where
             }
         }
     }
+
+    /// Reads bytes into `buf` until it is full or `limit` has passed; returns how many.
+    fn collect(&mut self, buf: &mut [u8], limit: Deadline) -> Result<usize, U> {
+        let mut n = 0;
+        while let Some(rest) = buf.get_mut(n..).filter(|r| !r.is_empty()) {
+            let got = if self.uart.read_ready().map_err(BusError::Io)? {
+                self.uart.read(rest).map_err(BusError::Io)?
+            } else {
+                0
+            };
+            if got == 0 && limit.expired(self.clock.now_us()) {
+                break;
+            }
+            n += got;
+        }
+        Ok(n)
+    }
+}
+
+/// The deadline of a status packet with `out.len()` parameters, from the end of the request.
+fn reply_timeout_us(out: &[u8], timing: &Timing) -> u32 {
+    timing.reply_timeout_us(6 + out.len() as u32)
 }
 
 /// What one decoder output means for the transaction.
