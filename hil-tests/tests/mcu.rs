@@ -474,7 +474,17 @@ fn atmega128_stands_under_simavr_in_lockstep() {
         "atmega128 standing: {n} periods of min {lo} median {med} max {hi} µs ({late} over \
          {LATE_PERIOD_US} µs); compute cycles min {clo} median {cmed} max {chi}"
     );
+    // Standing, the chip keeps its 100 Hz: every period's work fits inside the 10 ms tick
+    // (round 14; before it, 10.18–10.32 ms), so the periods are the tick's, to its jitter.
+    assert!(
+        late == 0 && med.abs_diff(10_000) <= STANDING_JITTER_US,
+        "atmega128: the standing robot keeps 10 ms periods: min {lo} median {med} max {hi} µs"
+    );
 }
+
+/// How far a standing period that fits the 10 ms tick may be from it: the tick's edge is
+/// seen by a poll of the timer flag between the bus's bytes (a few µs).
+const STANDING_JITTER_US: u32 = 20;
 
 /// min / median / max.
 fn spread(mut v: Vec<u32>) -> (u32, u32, u32) {
