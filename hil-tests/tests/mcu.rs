@@ -474,6 +474,9 @@ fn atmega128_stands_under_simavr_in_lockstep() {
         "atmega128 standing: {n} periods of min {lo} median {med} max {hi} µs ({late} over \
          {LATE_PERIOD_US} µs); compute cycles min {clo} median {cmed} max {chi}"
     );
+    if let Some(bus) = stdout.lines().find(|l| l.starts_with("bus timing")) {
+        eprintln!("atmega128 standing: {bus}");
+    }
     // Standing, the chip keeps its 100 Hz: every period's work fits inside the 10 ms tick
     // (round 14; before it, 10.18–10.32 ms), so the periods are the tick's, to its jitter.
     assert!(

@@ -18,7 +18,9 @@
  * "compute cycles: periods N min A median B max C" on standard output, and how many replies
  * would have overrun the chip's receiver ("bus receive: ..."), the stack peak and the depth
  * at which the pin first rose ("period entry N bytes below RAMEND": where the image calls
- * `Firmware::period`). With --profile, the compute parts of periods FIRST..LAST (0-based)
+ * `Firmware::period`), and the bus timeline ("bus timing: ..."): from each reply's last
+ * byte to the next READ's first, and a period's READs from the first request to the last
+ * reply. With --profile, the compute parts of periods FIRST..LAST (0-based)
  * as profile.c's call paths, to FILE (tools/simavr/profile.py): the product loop's periods
  * at the chip's own pace, which the synthetic image does not reach; with MIL_PROFILE_BUS set
  * in the environment, the parts outside them (the bus transactions, the telemetry); with
@@ -98,6 +100,45 @@ static unsigned max_waiting, reply_waiting, replies, overrun_replies;
  * reply and its next instruction (MIL_PROFILE_GAP profiles it). */
 static int in_gap;
 
+/* The bus timeline of the loop (`bus timing` line; from the first SYNC_WRITE on, start-up's
+ * traffic left out): from each reply's last stop bit to the next READ's first byte, and each
+ * period's READs, from the first READ's first byte to the last reply's last stop bit before
+ * the SYNC_WRITE (ns). */
+#define MAX_TURNS 65536
+static uint64_t gaps_ns[MAX_TURNS], spans_ns[MAX_TURNS];
+static size_t n_gaps, n_spans;
+static uint64_t last_reply_end_ns, reads_start_ns;
+static int last_had_reply, in_reads, in_loop; /* in_loop: after the first SYNC_WRITE */
+
+static void note_turn(const uint8_t *bytes, int n, uint64_t start_ns) {
+    /* Instruction packet: FF FF ID LEN INSTRUCTION ... ([P1]); 0x02 READ, 0x83 SYNC_WRITE. */
+    int code = n > 4 ? bytes[4] : -1;
+    if (code == 0x02) {
+        if (last_had_reply && in_reads && in_loop && n_gaps < MAX_TURNS)
+            gaps_ns[n_gaps++] = start_ns - last_reply_end_ns;
+        if (!in_reads)
+            reads_start_ns = start_ns, in_reads = 1;
+    } else if (code == 0x83) {
+        if (in_reads && in_loop && n_spans < MAX_TURNS)
+            spans_ns[n_spans++] = last_reply_end_ns - reads_start_ns;
+        in_reads = 0, in_loop = 1;
+    }
+}
+
+static int cmp_u64(const void *a, const void *b) {
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* min / median / max of `v` in µs, sorted in place. */
+static void print_spread(const char *what, uint64_t *v, size_t n) {
+    if (!n)
+        return;
+    qsort(v, n, sizeof *v, cmp_u64);
+    printf("%s min %.1f median %.1f max %.1f µs over %zu", what, v[0] / 1e3, v[n / 2] / 1e3,
+           v[n - 1] / 1e3, n);
+}
+
 static avr_cycle_count_t raise_reply(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)param, (void)when;
     while (reply_next < reply_len && reply_at[reply_next] <= a->cycle) {
@@ -158,6 +199,7 @@ static void turn(void) {
     fflush(to_serve);
     int burst_sent = burst_len;
     uint64_t burst_start = burst_ns[0];
+    note_turn(burst, burst_len, burst_start);
     burst_len = 0;
 
     static char line[16384];
@@ -185,8 +227,10 @@ static void turn(void) {
         unsigned long long t = strtoull(p, &p, 10);
         avr_cycle_count_t c = cycle_of(t);
         reply_at[i] = c > RX_CYCLES_PER_BYTE ? c - RX_CYCLES_PER_BYTE : 0;
+        last_reply_end_ns = t; /* the last byte's stop bit, from serve */
     }
     reply_len = m, reply_next = 0;
+    last_had_reply = m > 0;
     if (trace)
         fprintf(stderr, "mil: %llu ns burst of %d from %llu, reply %d until %llu\n",
                 (unsigned long long)ns_of(avr->cycle), burst_sent,
@@ -371,6 +415,11 @@ int main(int argc, char **argv) {
            (long)st.min_sp - static_end);
     print_peak_path(avr, &st, stdout);
     printf("period entry %u bytes below RAMEND\n", avr->ramend - entry_sp);
+    if (n_gaps) {
+        print_spread("bus timing: reply to next READ", gaps_ns, n_gaps);
+        print_spread("; a period's READs", spans_ns, n_spans);
+        printf("\n");
+    }
     fclose(to_serve); /* serve writes the summary on `end` or end of input */
     int status = 0;
     waitpid(serve, &status, 0);
