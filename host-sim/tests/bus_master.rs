@@ -197,12 +197,20 @@ fn every_period_reads_six_servos_and_sync_writes_the_commands_within_budget() {
     }
 }
 
+/// A started master on a line that flips a bit in 0.3 % of the bytes (after start-up).
+fn started_on_a_noisy_line() -> (
+    std::rc::Rc<std::cell::RefCell<brail_host_sim::link::SimBus>>,
+    hil::SimMaster,
+) {
+    let (bus, m) = started(&HilConfig::default());
+    bus.borrow_mut()
+        .set_faults(LinkFaults::byte_errors(0.003, 3));
+    (bus, m)
+}
+
 #[test]
 fn retries_cure_byte_errors() {
-    let mut c = HilConfig::default();
-    let (bus, mut m) = started(&c);
-    c.faults = LinkFaults::byte_errors(0.003, 3);
-    bus.borrow_mut().set_faults(c.faults.clone());
+    let (bus, mut m) = started_on_a_noisy_line();
     let mut got = 0;
     for _ in 0..300 {
         let t0 = bus.borrow().now();
@@ -238,11 +246,8 @@ fn retries_cure_byte_errors() {
 fn retries_come_before_the_next_servos_read() {
     use brail_protocol::decoder::{Decoder, Event, Mode};
     use brail_protocol::Instruction;
-    let mut c = HilConfig::default();
-    let (bus, mut m) = started(&c);
-    c.faults = LinkFaults::byte_errors(0.003, 3);
-    bus.borrow_mut().set_faults(c.faults.clone());
-    let ids = c.bus.ids;
+    let (bus, mut m) = started_on_a_noisy_line();
+    let ids = HilConfig::default().bus.ids;
     let mut retried = 0;
     for _ in 0..300 {
         let t0 = bus.borrow().now();
