@@ -228,6 +228,11 @@ struct JumpArgs {
     /// Firmware: no contact (toe-load / friction) limit on the stance commands.
     #[arg(long)]
     no_contact_limit: bool,
+    /// Firmware: a period longer than this many nominal periods latches OVERRUN (torque
+    /// off). Raise it to see what a slow chip's control would do (with `--chip-pacing`).
+    #[arg(long, default_value_t = 1.5)]
+    overrun_factor: f64,
+
     /// ideal-sampled: the held-heel law in stance instead of the plant's τ1.
     #[arg(long)]
     rigid_heel: bool,
@@ -698,6 +703,14 @@ fn firmware_config(a: &JumpArgs) -> Result<FirmwareConfig> {
     if a.no_contact_limit {
         c.contact_limits = None;
     }
+    if !(a.overrun_factor > 1.0 && a.overrun_factor <= 100.0) {
+        bail!(
+            "--overrun-factor must be in (1, 100], got {}",
+            a.overrun_factor
+        );
+    }
+    c.supervisor.overrun_factor = a.overrun_factor as f32;
+
     c.actuator_time_constant = a.actuator_lag as f32;
     c.actuation.nominal_voltage = a.nominal_voltage as f32;
     c.actuation.joint_torque_limit = a.torque_limit as f32;

@@ -30,6 +30,30 @@ use std::rc::Rc;
 /// The master as the harness builds it.
 pub type SimMaster = BusMaster<MasterPort, DePin, SimClock>;
 
+/// How the byte-level loop's periods follow the 10 ms ticks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pacing {
+    /// Every period starts on its tick, whatever the last one took (the host's loop: its
+    /// work must fit the period).
+    Fixed,
+    /// As the firmware's tick wait on a chip (`app::TickCount`): a period whose work ran past
+    /// the next tick starts the next one at once, the ticks it missed merged into one; else
+    /// the next waits for its tick. For a chip that does not keep 10 ms.
+    Chip,
+}
+
+impl Pacing {
+    /// When the next period starts: `last` the start of the previous (when it took its
+    /// tick), `now` the end of its work, ticks every `period` from `t0`.
+    pub fn next_start(self, t0: Ns, period: Ns, last: Ns, now: Ns) -> Ns {
+        let next_tick = t0 + ((last - t0) / period + 1) * period;
+        match self {
+            Pacing::Fixed => next_tick,
+            Pacing::Chip => now.max(next_tick),
+        }
+    }
+}
+
 /// How the harness is set up.
 #[derive(Clone, Debug)]
 pub struct HilConfig {
@@ -41,8 +65,18 @@ pub struct HilConfig {
     pub bus: BusConfig,
     /// Simulated controller computation between the reads and the SYNC_WRITE, µs.
     pub compute_us: u64,
-    /// Per-period computation times, µs (period k takes entry k; `compute_us` after them).
+    /// Per-period computation times, µs (period k takes entry k; after them
+    /// `compute_by_phase_us`, else `compute_us`).
     pub compute_trace_us: Vec<u64>,
+    /// Computation time by the controller's phase at the period's start, µs: before the
+    /// jump (stand-up, Ready), takeoff, flight, touchdown (standing included); a chip's cost
+    /// model.
+    pub compute_by_phase_us: Option<[u64; 4]>,
+    /// Time after the SYNC_WRITE before the next period may start, µs (a chip's telemetry
+    /// encoding and bookkeeping; with [`Pacing::Chip`]).
+    pub post_write_us: u64,
+    /// How the periods follow the 10 ms ticks.
+    pub pacing: Pacing,
     /// Where each servo's 1 ms control tick falls, s (calibration order).
     pub tick_phase_s: [f64; 6],
     pub period_us: u64,
@@ -64,6 +98,9 @@ impl Default for HilConfig {
             bus: BusConfig::default(),
             compute_us: 0,
             compute_trace_us: Vec::new(),
+            compute_by_phase_us: None,
+            post_write_us: 0,
+            pacing: Pacing::Fixed,
             tick_phase_s: TICK_PHASE_S,
             period_us: 10_000,
             duration_s: crate::jump::RunOptions::default().duration,
@@ -88,6 +125,11 @@ pub trait Controller {
     fn period(&mut self, input: &ControllerInput<'_>) -> [u16; 6];
     /// The gait phase, for the trace.
     fn phase(&self) -> GaitPhase;
+    /// Before the jump (the firmware standing up or Ready): a chip's cost model tells these
+    /// periods from the takeoff's ([`HilConfig::compute_by_phase_us`]).
+    fn before_jump(&self) -> bool {
+        false
+    }
     fn name(&self) -> &str;
     /// "At rest" for the landing test (see `jump::Controller::rest_rate`).
     fn rest_rate(&self) -> f64 {
@@ -471,8 +513,8 @@ pub fn run(
     let mut missing = 0u64;
     let mut k: u64 = 0;
     let start_t = physics.borrow().plant.state().t;
+    let mut period_start = t0;
     loop {
-        let period_start = t0 + k * period_ns;
         bus.borrow_mut().advance_to(period_start);
         let (t, done) = {
             let p = physics.borrow();
@@ -493,6 +535,15 @@ pub fn run(
             .compute_trace_us
             .get(k as usize)
             .copied()
+            .or_else(|| {
+                let [ready, takeoff, flight, touchdown] = config.compute_by_phase_us?;
+                Some(match controller.phase() {
+                    _ if controller.before_jump() => ready,
+                    GaitPhase::Takeoff => takeoff,
+                    GaitPhase::Flight => flight,
+                    GaitPhase::Touchdown => touchdown,
+                })
+            })
             .unwrap_or(config.compute_us);
         if compute_us > 0 {
             let now = bus.borrow().now();
@@ -518,6 +569,8 @@ pub fn run(
         let _ = master.write_commands(&cmd);
         times.push((bus.borrow().now() - period_start) as f64 / 1000.0);
         k += 1;
+        let done = bus.borrow().now() + config.post_write_us * 1000;
+        period_start = config.pacing.next_start(t0, period_ns, period_start, done);
     }
     let report = *master.report();
     let link = bus.borrow().stats;
@@ -659,6 +712,14 @@ impl Controller for FirmwareOverBus {
         self.phase
     }
 
+    fn before_jump(&self) -> bool {
+        use brail_firmware::supervisor::Phase;
+        matches!(
+            self.firmware.phase(),
+            Phase::Idle | Phase::StandUp | Phase::Ready
+        )
+    }
+
     fn name(&self) -> &str {
         "firmware-bus"
     }
@@ -715,5 +776,26 @@ fn telemetry_run(t: Ns, record: &[u8; RECORD_LEN]) -> crate::capture::ByteRun {
         direction: crate::capture::Direction::Telemetry,
         bytes: record.to_vec(),
         end: t,
+    }
+}
+
+#[cfg(test)]
+mod pacing_tests {
+    use super::Pacing;
+
+    /// Ticks every 10 (from 0): a period that ends before its next tick waits for it; one that
+    /// ends past it starts the next at once, the ticks it missed merged (the firmware's
+    /// `TickCount::take`), and the next after that waits for the grid again.
+    #[test]
+    fn a_chip_paced_period_past_its_tick_starts_the_next_at_once() {
+        let next = |pacing: Pacing, last, now| pacing.next_start(0, 10, last, now);
+        assert_eq!(next(Pacing::Chip, 0, 7), 10);
+        assert_eq!(next(Pacing::Chip, 0, 16), 16);
+        assert_eq!(next(Pacing::Chip, 0, 35), 35, "two ticks missed: one period");
+        assert_eq!(next(Pacing::Chip, 16, 19), 20, "off the grid: the next tick");
+        assert_eq!(next(Pacing::Chip, 35, 38), 40);
+        // The host's own loop keeps the grid whatever the work took.
+        assert_eq!(next(Pacing::Fixed, 0, 16), 10);
+        assert_eq!(next(Pacing::Fixed, 10, 3), 20);
     }
 }

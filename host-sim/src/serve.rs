@@ -3,7 +3,7 @@
 //! through a USB–RS485 adapter). Also the bus options of `brail jump --controller ideal-bus`.
 
 use crate::capture::{import::RUN_GAP_S, Capture, Direction};
-use crate::hil::{BusSummary, HilConfig};
+use crate::hil::{BusSummary, HilConfig, Pacing};
 use crate::link::LinkFaults;
 use crate::plant::{Plant, PlantConfig};
 use crate::servo::{ActuatorParams, Servo, MOUNTING};
@@ -51,6 +51,20 @@ pub struct BusArgs {
     /// compute time was measured period by period (hil-tests/tests/mcu.rs).
     #[arg(long, value_name = "FILE")]
     pub compute_trace: Option<std::path::PathBuf>,
+    /// Pace the periods as the firmware's tick wait does on a chip: a period whose work ran
+    /// past the next 10 ms tick starts the next one at once (a chip that does not keep its
+    /// period). The compute times may then exceed 8000 µs (docs/firmware.md §10, round 14).
+    #[arg(long)]
+    pub chip_pacing: bool,
+    /// Compute time by the firmware's phase at the period's start, µs: before the jump
+    /// (stand-up, Ready), takeoff, flight, touchdown (standing included), after any
+    /// `--compute-trace`.
+    #[arg(long, value_name = "R,T,F,D", value_delimiter = ',')]
+    pub compute_by_phase: Option<Vec<u64>>,
+    /// With `--chip-pacing`: µs after each SYNC_WRITE before the next period may start (a
+    /// chip's telemetry encoding and bookkeeping).
+    #[arg(long, default_value_t = 0)]
+    pub post_write_us: u64,
     /// Where each servo's 1 ms control tick falls after each millisecond of the master's
     /// clock, µs, six values in calibration order (default `servo::mounting::TICK_PHASE_S`).
     #[arg(long, value_name = "US,…", value_delimiter = ',')]
@@ -70,9 +84,9 @@ impl BusArgs {
     }
 }
 
-/// The per-period compute times of `--compute-trace`: one integer (µs, at most 8000) per
-/// non-empty line.
-pub fn read_compute_trace(text: &str) -> Result<Vec<u64>> {
+/// The per-period compute times of `--compute-trace`: one integer (µs, at most `limit_us`)
+/// per non-empty line.
+pub fn read_compute_trace(text: &str, limit_us: u64) -> Result<Vec<u64>> {
     let mut v = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();
@@ -82,8 +96,8 @@ pub fn read_compute_trace(text: &str) -> Result<Vec<u64>> {
         let us: u64 = line
             .parse()
             .map_err(|_| anyhow::anyhow!("line {}: {line:?} is not a whole number of µs", i + 1))?;
-        if us > 8_000 {
-            bail!("line {}: {us} µs is over 8000 (the period is 10 ms)", i + 1);
+        if us > limit_us {
+            bail!("line {}: {us} µs is over {limit_us}", i + 1);
         }
         v.push(us);
     }
@@ -116,22 +130,42 @@ impl BusArgs {
         if !(0.0..=50.0).contains(&self.lag_ms) {
             bail!("--lag-ms must be in [0, 50], got {}", self.lag_ms);
         }
-        if self.compute_us > 8_000 {
-            bail!("--compute-us must be at most 8000 (the period is 10 ms)");
+        // A fixed-paced period must hold its work (10 ms); a chip-paced one may run long, up
+        // to the firmware's own limit on a period (1 s, beyond which its clock check faults).
+        let limit_us = if self.chip_pacing { 1_000_000 } else { 8_000 };
+        if self.compute_us > limit_us {
+            bail!("--compute-us must be at most {limit_us} (8000 without --chip-pacing: the period is 10 ms)");
         }
         let compute_trace_us = match &self.compute_trace {
             None => Vec::new(),
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("--compute-trace {}", path.display()))?;
-                read_compute_trace(&text)
+                read_compute_trace(&text, limit_us)
                     .with_context(|| format!("--compute-trace {}", path.display()))?
             }
         };
+        let compute_by_phase_us = match self.compute_by_phase.as_deref() {
+            None => None,
+            Some(&[r, t, f, d]) if r.max(t).max(f).max(d) <= limit_us => Some([r, t, f, d]),
+            Some(v) => bail!(
+                "--compute-by-phase takes four values (Ready, takeoff, flight, touchdown) of at most {limit_us} µs, got {v:?}"
+            ),
+        };
+        if self.post_write_us > 0 && !self.chip_pacing {
+            bail!("--post-write-us needs --chip-pacing (a fixed-paced period starts on its tick)");
+        }
         let mut c = HilConfig {
             duration_s,
             compute_us: self.compute_us,
             compute_trace_us,
+            compute_by_phase_us,
+            post_write_us: self.post_write_us,
+            pacing: if self.chip_pacing {
+                Pacing::Chip
+            } else {
+                Pacing::Fixed
+            },
             tick_phase_s: self.tick_phases_s()?,
             faults: LinkFaults::byte_errors(self.byte_error_rate, self.seed),
             ..Default::default()
@@ -539,17 +573,22 @@ mod compute_trace_tests {
     #[test]
     fn a_compute_trace_is_one_value_per_line() {
         assert_eq!(
-            read_compute_trace("68\n\n305\n 70 \n").unwrap(),
+            read_compute_trace("68\n\n305\n 70 \n", 8_000).unwrap(),
             vec![68, 305, 70]
         );
     }
 
     #[test]
     fn a_bad_compute_trace_names_the_line() {
-        let e = read_compute_trace("68\n3.5\n").unwrap_err().to_string();
+        let e = read_compute_trace("68\n3.5\n", 8_000)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2"), "{e}");
-        let e = read_compute_trace("68\n9000\n").unwrap_err().to_string();
+        let e = read_compute_trace("68\n9000\n", 8_000)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2") && e.contains("8000"), "{e}");
-        assert!(read_compute_trace("\n \n").is_err());
+        assert_eq!(read_compute_trace("9000\n", 20_000).unwrap(), vec![9000]);
+        assert!(read_compute_trace("\n \n", 8_000).is_err());
     }
 }

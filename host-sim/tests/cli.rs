@@ -79,6 +79,10 @@ fn bad_arguments_fail_with_a_message_not_a_panic() {
         &["jump", "--tick-phases-us", "1,2,3"],
         &["jump", "--tick-phases-us", "0,0,0,0,0,1000"],
         &["jump", "--compute-trace", "/no/such/file"],
+        &["jump", "--compute-us", "12000"],
+        &["jump", "--post-write-us", "1000"],
+        &["jump", "--compute-by-phase", "1,2,3"],
+        &["jump", "--overrun-factor", "0.5"],
         &["no-such-command"],
     ] {
         let out = brail(args);
@@ -199,6 +203,68 @@ fn the_firmware_over_the_bus_jumps_and_lands() {
     assert!(ratio <= 1.1, "bus time {ratio}× the wire minimum");
     assert_eq!(bus["timeouts"], 0);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A chip-paced byte-level jump (`--chip-pacing`): with work that runs past the 10 ms tick
+/// the periods stretch to it and the firmware latches OVERRUN; with the check raised
+/// (`--overrun-factor`) it does not; with work inside the period the pacing changes nothing.
+#[test]
+fn a_chip_paced_jump_keeps_the_chips_periods() {
+    let intervals = |dir: &std::path::Path| -> Vec<u64> {
+        let csv = std::fs::read_to_string(dir.join("telemetry.csv")).unwrap();
+        let t: Vec<u64> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        t.windows(2).map(|w| w[1] - w[0]).collect()
+    };
+    let base = [
+        "--controller",
+        "firmware-bus",
+        "--duration",
+        "0.3",
+        "--chip-pacing",
+    ];
+    let slow = [
+        &base[..],
+        &["--compute-us", "14000", "--post-write-us", "500"],
+    ]
+    .concat();
+    let (dir, s) = jump_run("paced-slow", &slow);
+    let gaps = intervals(&dir);
+    // READs and SYNC_WRITE (≈ 1.7 ms) + 14 ms + 0.5 ms, every period: over 1.5 × 10 ms.
+    assert!(
+        gaps.iter().all(|&g| (16_000..16_500).contains(&g)),
+        "{gaps:?}"
+    );
+    let overrun = 1 << 4; // FaultFlags::OVERRUN
+    assert_eq!(s["controller_details"]["first_fault"]["flags"], overrun);
+    let _ = std::fs::remove_dir_all(&dir);
+    let tolerant = [&slow[..], &["--overrun-factor", "10"]].concat();
+    let (dir, s) = jump_run("paced-tolerant", &tolerant);
+    let flags = s["controller_details"]["first_fault"]["flags"]
+        .as_u64()
+        .unwrap_or(0);
+    assert_eq!(flags & overrun, 0, "{s}");
+    let _ = std::fs::remove_dir_all(&dir);
+    let fast = [&base[..], &["--compute-us", "3000"]].concat();
+    let (dir_a, paced) = jump_run("paced-fast", &fast);
+    let fixed_args = [
+        "--controller",
+        "firmware-bus",
+        "--duration",
+        "0.3",
+        "--compute-us",
+        "3000",
+    ];
+    let (dir_b, fixed) = jump_run("fixed-fast", &fixed_args);
+    assert!(intervals(&dir_a).iter().all(|&g| g == 10_000));
+    for k in ["max_height_m", "outcome", "state_final"] {
+        assert_eq!(paced[k], fixed[k], "{k}");
+    }
+    let _ = std::fs::remove_dir_all(&dir_a);
+    let _ = std::fs::remove_dir_all(&dir_b);
 }
 
 #[test]
