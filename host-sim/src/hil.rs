@@ -791,8 +791,16 @@ mod pacing_tests {
         let next = |pacing: Pacing, last, now| pacing.next_start(0, 10, last, now);
         assert_eq!(next(Pacing::Chip, 0, 7), 10);
         assert_eq!(next(Pacing::Chip, 0, 16), 16);
-        assert_eq!(next(Pacing::Chip, 0, 35), 35, "two ticks missed: one period");
-        assert_eq!(next(Pacing::Chip, 16, 19), 20, "off the grid: the next tick");
+        assert_eq!(
+            next(Pacing::Chip, 0, 35),
+            35,
+            "two ticks missed: one period"
+        );
+        assert_eq!(
+            next(Pacing::Chip, 16, 19),
+            20,
+            "off the grid: the next tick"
+        );
         assert_eq!(next(Pacing::Chip, 35, 38), 40);
         // The host's own loop keeps the grid whatever the work took.
         assert_eq!(next(Pacing::Fixed, 0, 16), 10);

@@ -263,7 +263,7 @@ where
         let mut chunk = [0u8; 16];
         // The reply's bytes collected first, when they fit: if they are exactly the reply
         // (the rule on a good line), one slice decode takes it. On the ATmega128 that is
-        // ≈ 90 µs sooner after its last byte than the decoder's byte-by-byte path, which
+        // ≈ 50 µs sooner after its last byte than the decoder's byte-by-byte path, which
         // falls behind the wire (docs/firmware.md §10, round 14). Anything else (noise, a
         // late or foreign packet, bytes missing at the deadline) goes through the decoder.
         let mut held = 0;
