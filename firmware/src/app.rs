@@ -250,10 +250,12 @@ where
     D: OutputPin,
     C: Clock,
 {
-    let time_us = bus.transport().now_us();
+    // The period's time stamp is the master's own start of its READs: the request times it
+    // reports are counted from it.
+    let servos = bus.read_readings();
     PeriodInput {
-        time_us,
-        servos: bus.read_readings(),
+        time_us: bus.period_start_us(),
+        servos,
         command: operator.command(fw.phase()),
     }
 }

@@ -25,7 +25,7 @@ pub struct ServoFeedback {
 
 /// Everything the servos told the controller this period, indexed like the calibration
 /// table ([`crate::joints::CALIBRATION`]), not by ID.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ServoReadings {
     /// Registers 36–41 per servo; `None` = no (valid) reply this period.
@@ -33,6 +33,23 @@ pub struct ServoReadings {
     /// Present Voltage (42, 0.1 V) per servo, when it was read this period (the bus master
     /// may read it only every few periods); `None` = not read this period.
     pub voltage: [Option<u8>; SERVO_COUNT],
+    /// When the READ that gave each servo's feedback had reached it (its request's last stop
+    /// bit), µs after the period's time stamp ([`PeriodInput::time_us`]): its registers are
+    /// those of its last control tick before ([`crate::joints::REGISTER_AGE_US`]). The bus
+    /// master measures them (a slower master, a retry: later); without them, the nominal
+    /// schedule ([`crate::joints::NOMINAL_REQUEST_US`], the default).
+    pub request_us: [u16; SERVO_COUNT],
+}
+
+impl Default for ServoReadings {
+    /// No feedback, no voltage, the nominal request times.
+    fn default() -> Self {
+        ServoReadings {
+            feedback: [None; SERVO_COUNT],
+            voltage: [None; SERVO_COUNT],
+            request_us: crate::joints::NOMINAL_REQUEST_US,
+        }
+    }
 }
 
 /// An operator request, delivered with one period's input.

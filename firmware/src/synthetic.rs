@@ -65,6 +65,7 @@ pub fn input(fw: &Firmware, k: u16) -> PeriodInput {
         servos: ServoReadings {
             feedback,
             voltage: [Some(180); 6],
+            ..Default::default()
         },
         command: match k {
             2 => Command::StandUp,

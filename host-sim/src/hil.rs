@@ -681,15 +681,14 @@ impl FirmwareOverBus {
     pub fn period_from(
         &mut self,
         t: f64,
-        feedback: [Option<brail_firmware::io::ServoFeedback>; 6],
-        voltage: [Option<u8>; 6],
+        servos: brail_firmware::io::ServoReadings,
     ) -> brail_firmware::io::PeriodOutput {
-        use brail_firmware::io::{PeriodInput, ServoReadings};
+        use brail_firmware::io::PeriodInput;
         let command = self.command(t);
         let origin = *self.time_origin.get_or_insert(t);
         let out = self.firmware.period(&PeriodInput {
             time_us: ((t - origin).max(0.0) * 1e6).round() as u32,
-            servos: ServoReadings { feedback, voltage },
+            servos,
             command,
         });
         self.periods += 1;
@@ -701,8 +700,7 @@ impl FirmwareOverBus {
 
 impl Controller for FirmwareOverBus {
     fn period(&mut self, input: &ControllerInput<'_>) -> [u16; 6] {
-        let r = input.report.servo_readings();
-        let out = self.period_from(input.t, r.feedback, r.voltage);
+        let out = self.period_from(input.t, input.report.servo_readings());
         let truth = *input.plant.state();
         self.log.record(&self.firmware, &truth, &out, self.jumped);
         out.actuator.wheel_commands()

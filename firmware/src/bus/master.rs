@@ -109,16 +109,23 @@ where
             let attempts = self.attempts_left(start);
             let result = self.with_retries(i, attempts, |bus| {
                 let data = buf.get_mut(..len).unwrap_or(&mut []);
-                match sent.take() {
+                let out_at = match sent.take() {
                     Some(request) => request?,
-                    None => bus.request_read(id, ct::PRESENT_POSITION, len)?,
-                }
+                    None => {
+                        bus.request_read(id, ct::PRESENT_POSITION, len)?;
+                        bus.now_us()
+                    }
+                };
                 bus.read_reply(id, data, &timing)
+                    .map(|alarm| (alarm, out_at))
             });
             if i + 1 < SERVO_COUNT && result.is_ok() {
                 sent = Some(self.request_feedback(i + 1, len));
             }
-            self.record(i, result.map(|alarm| (alarm, buf, extended)));
+            if let (Ok((_, at)), Some(slot)) = (&result, self.report.request_us.get_mut(i)) {
+                *slot = u16::try_from(elapsed_us(start, *at)).unwrap_or(u16::MAX);
+            }
+            self.record(i, result.map(|(alarm, _)| (alarm, buf, extended)));
         }
         if !extended {
             self.read_voltage_round_robin(start);
@@ -132,10 +139,18 @@ where
         self.config.ids.get(i).copied().unwrap_or(0)
     }
 
-    /// Sends the feedback READ of servo `i` (`len` bytes from Present Position).
-    fn request_feedback(&mut self, i: usize, len: usize) -> Result<(), BusError<U::Error>> {
+    /// Sends the feedback READ of servo `i` (`len` bytes from Present Position); returns when
+    /// its last stop bit was out (the master's clock).
+    fn request_feedback(&mut self, i: usize, len: usize) -> Result<u32, BusError<U::Error>> {
         let id = self.id(i);
-        self.bus.request_read(id, ct::PRESENT_POSITION, len)
+        self.bus.request_read(id, ct::PRESENT_POSITION, len)?;
+        Ok(self.bus.now_us())
+    }
+
+    /// When the last period's READs began, on the master's clock: the time stamp its
+    /// [`BusReport::request_us`] are counted from.
+    pub fn period_start_us(&self) -> u32 {
+        self.period_start
     }
 
     /// Sends the six Moving Speed values (wheel mode: bit 10 = CW, 0–1023 = fraction of the

@@ -103,6 +103,10 @@ pub struct BusReport {
     pub fault: Option<BusFault>,
     /// Microseconds from the period's first byte to the end of its last reply.
     pub read_time_us: u32,
+    /// When each servo's last READ request of the period was out (its last stop bit), µs
+    /// after the period's start ([`BusMaster::period_start_us`](super::BusMaster)); valid
+    /// where `feedback` is.
+    pub request_us: [u16; SERVO_COUNT],
 }
 
 impl BusReport {
@@ -124,6 +128,7 @@ impl BusReport {
             }; SERVO_COUNT],
             fault: None,
             read_time_us: 0,
+            request_us: crate::joints::NOMINAL_REQUEST_US,
         }
     }
 
@@ -139,6 +144,7 @@ impl BusReport {
                 })
             }),
             voltage: self.voltage,
+            request_us: self.request_us,
         }
     }
 

@@ -249,9 +249,17 @@ fn period_input() -> impl Strategy<Value = (u32, ServoReadings, Command)> {
         prop_oneof![8 => 9_000u32..11_000, 1 => any::<u32>()],
         proptest::array::uniform6(feedback()),
         proptest::array::uniform6(proptest::option::of(any::<u8>())),
+        proptest::array::uniform6(prop_oneof![4 => 0u16..3_000, 1 => any::<u16>()]),
         command(),
     )
-        .prop_map(|(dt, feedback, voltage, c)| (dt, ServoReadings { feedback, voltage }, c))
+        .prop_map(|(dt, feedback, voltage, request_us, c)| {
+            let servos = ServoReadings {
+                feedback,
+                voltage,
+                request_us,
+            };
+            (dt, servos, c)
+        })
 }
 
 proptest! {
@@ -306,13 +314,14 @@ proptest! {
 /// `touchdown_fallback`), never while the observer is still waiting for the liftoff.
 #[test]
 fn an_unseen_liftoff_is_not_a_touchdown() {
-    // Rates from the speed registers only (0 here) and no sample-time correction, so nothing
-    // moves in the firmware's view and the observer cannot see a liftoff.
+    // Rates from the speed registers only (0 here) and no sample-time correction (each
+    // request reached its servo a register age after the period's start), so nothing moves
+    // in the firmware's view and the observer cannot see a liftoff.
     let mut config = FirmwareConfig::default();
     config.sensing.rate_source = joints::RateSource::Register;
-    config.sensing.sample_time_us = [0; SERVO_COUNT];
     let mut fw = Firmware::new(config, &Params::table_i(), Gait::table_ii());
-    let regs = registers(POSTURE, 18.0);
+    let mut regs = registers(POSTURE, 18.0);
+    regs.request_us = [joints::REGISTER_AGE_US as u16; SERVO_COUNT];
     fw.period(&at(0, regs, Command::StandUp));
     fw.period(&at(10_000, regs, Command::Jump));
     assert_eq!(fw.phase(), Phase::Takeoff);

@@ -13,7 +13,7 @@ mod sensing;
 pub use actuation::{wheel_commands, Actuation, ServoSupply, StallTorque};
 pub use sensing::{
     refine_rate, to_period_start, JointSample, RateSource, Sensing, SensingConfig, SensingResult,
-    SensingWarnings, SAMPLE_TIME_US,
+    SensingWarnings, NOMINAL_REQUEST_US, REGISTER_AGE_US,
 };
 
 use brail_protocol::units;

@@ -49,19 +49,19 @@ pub struct SensingConfig {
     /// Present Voltage outside [min, max] V is a fault.
     pub voltage_min: f32,
     pub voltage_max: f32,
-    /// When each servo's registers were measured, on average, µs after the period's start
-    /// (calibration order); the joint values are moved to the period's start with them
-    /// ([`to_period_start`]). Default [`SAMPLE_TIME_US`].
-    pub sample_time_us: [i16; SERVO_COUNT],
 }
 
-/// The expected measurement time of each servo's registers, µs after the period's start, for
-/// the product loop's bus schedule at 1 Mbit/s with Return Delay Time 0 (docs/bus.md): the
-/// k-th READ (8 bytes, 80 µs) reaches its servo 80 + 242·k µs in (each earlier READ and its
-/// 14-byte reply, 220 µs, plus a 22 µs turnaround), and the servo answers with the registers
-/// of its last control tick, which falls anywhere in the millisecond before
-/// (`CONTROL_TICK`: 1 ms, the AX/RX control interrupt): on average 500 µs earlier.
-pub const SAMPLE_TIME_US: [i16; SERVO_COUNT] = [-420, -178, 64, 306, 548, 790];
+/// When each servo's READ request reaches it, µs after the period's start, on the product
+/// loop's bus schedule at 1 Mbit/s with Return Delay Time 0 and no retries (docs/bus.md): the
+/// k-th READ (8 bytes, 80 µs) is in 80 + 242·k µs after the start (each earlier READ and its
+/// 14-byte reply, 220 µs, plus a 22 µs turnaround). The bus master measures the times of its
+/// own requests (`ServoReadings::request_us`); these are for readings without them.
+pub const NOMINAL_REQUEST_US: [u16; SERVO_COUNT] = [80, 322, 564, 806, 1048, 1290];
+
+/// How old a servo's registers are when its READ request reaches it, on average, µs: the
+/// servo answers with those of its last control tick, which falls anywhere in the
+/// millisecond before (`CONTROL_TICK`: 1 ms, the AX/RX control interrupt).
+pub const REGISTER_AGE_US: i32 = 500;
 
 /// The sample's θ_b and the rates `omega` moved from the joints' mean measurement times
 /// ([`JointSample::sample_time`]) to the period's start: θ ← θ − θ̇·t̄, θ̇ ← θ̇ − a·t̄ with
@@ -105,7 +105,6 @@ impl Default for SensingConfig {
             missing_periods: 3,
             voltage_min: 10.0,
             voltage_max: 21.0,
-            sample_time_us: SAMPLE_TIME_US,
         }
     }
 }
@@ -154,8 +153,8 @@ pub struct JointSample {
     pub saturated: u8,
     /// Bit j set: joint j was measured (at least one servo answered).
     pub measured: u8,
-    /// When joint j's registers were measured, s after the period's start: the mean
-    /// [`SensingConfig::sample_time_us`] of the servos that answered (0 if none did).
+    /// When joint j's registers were measured, s after the period's start: the mean over the
+    /// servos that answered of their request's time less [`REGISTER_AGE_US`] (0 if none did).
     pub sample_time: [f32; JOINT_COUNT],
 }
 
@@ -246,7 +245,7 @@ impl JointSums {
         fb: &ServoFeedback,
         stall: f32,
         cfg: &SensingConfig,
-        i: usize,
+        request_us: u16,
     ) {
         let ticks = cal.signed_ticks(fb.present_position);
         let speed = cal.signed_units(fb.present_speed);
@@ -267,7 +266,7 @@ impl JointSums {
         } else {
             self.load_other += load as f32 * stall;
         }
-        self.time_us += cfg.sample_time_us[i] as i32;
+        self.time_us += request_us as i32 - REGISTER_AGE_US;
         self.saturated |= fb.present_speed & units::MAGNITUDE_MAX >= cfg.speed_saturation_units;
     }
 
@@ -518,7 +517,7 @@ impl Sensing {
                 continue;
             }
             if let Some(fb) = &readings.feedback[i] {
-                sums.add(cal, fb, self.supply[i].stall, cfg, i);
+                sums.add(cal, fb, self.supply[i].stall, cfg, readings.request_us[i]);
             }
         }
         let (n, saturated) = (sums.n, sums.saturated);

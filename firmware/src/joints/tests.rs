@@ -313,7 +313,7 @@ fn torques_beyond_the_stall_saturate_and_the_joint_limit_follows_the_voltage() {
 /// legs, one leg, or none (0: the prediction is at the period's start).
 #[test]
 fn a_joint_is_measured_at_the_mean_time_of_its_servos_that_answered() {
-    let times = SAMPLE_TIME_US;
+    let times = NOMINAL_REQUEST_US.map(|r| r as i32 - REGISTER_AGE_US);
     let t = |i: usize| times[i] as f32 * 1e-6;
     let mut readings = readings_for([2.0, -0.9, 0.5], [0.0; 3]);
     let stall = StallTorque::PAPER;
@@ -334,12 +334,33 @@ fn a_joint_is_measured_at_the_mean_time_of_its_servos_that_answered() {
     assert_eq!(s.sample.sample_time[2], 0.0);
 }
 
+/// A servo's sample time is its own request's, as the master measured it: a READ that went
+/// out late (a slower master, a retry) makes that servo's registers later by as much, and
+/// with them its joint's mean.
+#[test]
+fn a_late_request_makes_its_servos_registers_later() {
+    let stall = StallTorque::PAPER;
+    let mut sensing = Sensing::new(SensingConfig::default(), 18.0);
+    let mut readings = readings_for([2.0, -0.9, 0.5], [0.0; 3]);
+    let s = sensing.update(&CALIBRATION, &stall, &readings, 0.01, &[0.0; 3]);
+    let nominal = s.sample.sample_time;
+    // The hip's second servo (index 5) read 700 µs later than the schedule says.
+    readings.request_us[5] += 700;
+    let s = sensing.update(&CALIBRATION, &stall, &readings, 0.01, &[0.0; 3]);
+    assert_eq!(s.sample.sample_time[..2], nominal[..2]);
+    let hip = s.sample.sample_time[2] - nominal[2];
+    assert!(
+        (hip - 350e-6).abs() < 1e-9,
+        "the mean of two servos moves by half: {hip}"
+    );
+}
+
 /// Joints moving at constant rates, each servo measured at its own time: the mean of a
 /// joint's servos, moved by the mean sample time, is the angle at the period's start; the
 /// rate moves with the acceleration; an unmeasured joint is left as it is.
 #[test]
 fn joint_values_move_to_the_period_start() {
-    let times = SAMPLE_TIME_US;
+    let times = NOMINAL_REQUEST_US.map(|r| r as i32 - REGISTER_AGE_US);
     let (theta0, omega, accel) = (
         [2.0f32, -0.9, 0.5],
         [-9.0f32, 24.0, -20.0],

@@ -20,6 +20,11 @@ pub struct Packet {
     /// Instruction code, or the status error byte.
     pub code: u8,
     pub params: Vec<u8>,
+    /// When its last byte was on the wire, s, where the capture tells: it opened its run (its
+    /// own start plus its length), or closed a run with per-byte times. In a single-channel
+    /// import a reply and the next request may share a run, so a packet may do neither.
+    #[serde(skip)]
+    pub wire_end: Option<f64>,
 }
 
 impl Packet {
@@ -27,12 +32,10 @@ impl Packet {
         self.direction == "TX"
     }
 
-    /// When its last byte was on the wire, s: its time plus its length (FF FF, ID, LEN,
-    /// instruction or error, parameters, checksum) in byte times. Exact where the packet
-    /// opens its run, as in brail's own captures; later for the second packet of a run
-    /// joined in a single-channel import.
+    /// When its last byte was on the wire, s: [`Self::wire_end`] where known, else its run's
+    /// time plus its length (too early for a packet in the middle of a joined run).
     pub fn end(&self) -> f64 {
-        self.t + (6 + self.params.len()) as f64 * super::BYTE_S
+        self.wire_end.unwrap_or(self.t + wire_time(&self.params))
     }
 
     /// The parsed instruction (None for a status reply or an unparsable instruction).
@@ -48,7 +51,8 @@ impl Packet {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct BusIssue {
     pub t: f64,
-    /// "checksum", "bad_length", "bad_id", "overflow", "gap", "timeout", "unexpected_reply".
+    /// "checksum", "bad_length", "bad_id", "overflow", "truncated", "gap", "timeout",
+    /// "unexpected_reply".
     pub kind: &'static str,
     pub detail: String,
 }
@@ -85,6 +89,8 @@ pub fn decode(capture: &Capture) -> Decoded {
         Decoder::<256>::new(Mode::Raw),
         Decoder::<256>::new(Mode::Raw),
     ];
+    // When each decoder was last fed: where a frame it leaves unfinished started, near enough.
+    let mut fed_at = [0.0; 3];
     let mut pairing = Pairing::default();
     for run in &capture.runs {
         let which = match run.direction {
@@ -94,6 +100,17 @@ pub fn decode(capture: &Capture) -> Decoded {
             // Not bus traffic: the replay compares these with its own (replay.rs).
             Direction::Telemetry => continue,
         };
+        // Half duplex: once the other side talks, a frame this side left unfinished is over.
+        // Kept open, it would take the next frame's header as its missing bytes (a LEN one too
+        // high even checks out with the header's 0xFF as its checksum).
+        if let Some(other) = [1, 0].get(which) {
+            if !decoders[*other].is_idle() {
+                decoders[*other].reset();
+                out.issues
+                    .push(issue(fed_at[*other], DecodeError::Truncated));
+            }
+        }
+        fed_at[which] = run.t;
         // Time in µs for the decoder's 100 ms gap rule (wraps after 71 min; gaps stay right).
         let now_us = (run.t * 1e6) as u64 as u32;
         let mut frames = Vec::new();
@@ -102,10 +119,12 @@ pub fn decode(capture: &Capture) -> Decoded {
             Ok(_) => {}
             Err(e) => frames.push(Err(e)),
         });
-        for f in frames {
+        let n = frames.len();
+        for (k, f) in frames.into_iter().enumerate() {
             match f {
                 Ok((id, code, params)) => {
-                    pairing.packet(&mut out, run.t, run.direction, id, code, params)
+                    let at = (run.t, frame_end(run, (k, n), &params));
+                    pairing.packet(&mut out, at, run.direction, id, code, params)
                 }
                 Err(e) => out.issues.push(issue(run.t, e)),
             }
@@ -113,6 +132,23 @@ pub fn decode(capture: &Capture) -> Decoded {
     }
     pairing.finish(&mut out);
     out
+}
+
+/// A frame's time on the wire: FF FF, ID, LEN, instruction or error, parameters, checksum.
+fn wire_time(params: &[u8]) -> f64 {
+    (6 + params.len()) as f64 * super::BYTE_S
+}
+
+/// When frame `k` of the `n` decoded from `run` ended, where the run tells (see
+/// [`Packet::wire_end`]); a run's `end` is its last byte's start.
+fn frame_end(run: &super::ByteRun, (k, n): (usize, usize), params: &[u8]) -> Option<f64> {
+    if k == 0 {
+        Some(run.t + wire_time(params))
+    } else if k + 1 == n && run.end > run.t {
+        Some(run.end + super::BYTE_S)
+    } else {
+        None
+    }
 }
 
 fn owned(f: &Frame<'_>) -> (u8, u8, Vec<u8>) {
@@ -125,6 +161,7 @@ fn issue(t: f64, e: DecodeError) -> BusIssue {
         DecodeError::BadLength { .. } => "bad_length",
         DecodeError::Overflow { .. } => "overflow",
         DecodeError::BadId { .. } => "bad_id",
+        DecodeError::Truncated => "truncated",
         _ => "gap",
     };
     BusIssue {
@@ -164,7 +201,7 @@ impl Pairing {
     fn packet(
         &mut self,
         out: &mut Decoded,
-        t: f64,
+        (t, wire_end): (f64, Option<f64>),
         dir: Direction,
         id: u8,
         code: u8,
@@ -213,6 +250,7 @@ impl Pairing {
             id,
             code,
             params,
+            wire_end,
         });
     }
 
@@ -260,6 +298,10 @@ impl Pairing {
 pub struct Feedback {
     /// Time of the reply, s: when the servo's registers held these values.
     pub t: f64,
+    /// When the READ that asked for them was out (its last byte on the wire), s: what the
+    /// bus master reports as the request's time (`ServoReadings::request_us`); `None` where
+    /// the capture does not tell ([`Packet::wire_end`]).
+    pub request_end: Option<f64>,
     pub present_position: u16,
     pub present_speed: u16,
     pub present_load: u16,
@@ -282,17 +324,22 @@ pub struct Period {
 /// Splits the exchanges into periods. A period starts with the READ of the first servo
 /// (ID 1) and normally ends with a SYNC_WRITE of Moving Speed; when that SYNC_WRITE was lost
 /// on the line, the next READ of ID 1 starts the next period anyway (the period then has no
-/// logged commands). `Period::t` is the time of the period's first READ.
+/// logged commands). `Period::t` is the time of the period's first READ: a READ of ID 1
+/// straight after an unanswered one is its retry, not a new period.
 pub fn periods(decoded: &Decoded) -> Vec<Period> {
     let mut out = Vec::new();
     let mut cur: Option<Period> = None;
+    let mut last_read = None;
     for ex in &decoded.exchanges {
         let Some(p) = decoded.packets.get(ex.instruction) else {
             continue;
         };
         match p.instruction() {
             Some(Instruction::Read { address, length }) => {
-                if p.id == FIRST_ID {
+                let retry = last_read == Some(FIRST_ID)
+                    && cur.as_ref().is_some_and(|c| c.feedback.is_empty());
+                last_read = Some(p.id);
+                if p.id == FIRST_ID && !retry {
                     // A new period; what came before without feedback (start-up) is dropped.
                     out.extend(cur.take().filter(|c| !c.feedback.is_empty()));
                 }
@@ -301,7 +348,7 @@ pub fn periods(decoded: &Decoded) -> Vec<Period> {
                     ..Default::default()
                 });
                 if let Some(reply) = ex.reply.and_then(|r| decoded.packets.get(r)) {
-                    read_reply(c, p.id, (address, length), reply);
+                    read_reply(c, p.id, (address, length), reply, p.wire_end);
                 }
             }
             Some(Instruction::SyncWrite(sw))
@@ -318,6 +365,7 @@ pub fn periods(decoded: &Decoded) -> Vec<Period> {
                 }
                 c.commands_t = Some(p.end());
                 out.push(c);
+                last_read = None;
             }
             _ => {}
         }
@@ -329,7 +377,13 @@ pub fn periods(decoded: &Decoded) -> Vec<Period> {
 /// The servo read first in every period (BRAIL's IDs run 1..=6).
 const FIRST_ID: u8 = 1;
 
-fn read_reply(cur: &mut Period, id: u8, (address, length): (u8, u8), reply: &Packet) {
+fn read_reply(
+    cur: &mut Period,
+    id: u8,
+    (address, length): (u8, u8),
+    reply: &Packet,
+    request_end: Option<f64>,
+) {
     let data = reply.params.as_slice();
     if data.len() != length as usize {
         return;
@@ -344,6 +398,7 @@ fn read_reply(cur: &mut Period, id: u8, (address, length): (u8, u8), reply: &Pac
             id,
             Feedback {
                 t: reply.t,
+                request_end,
                 present_position: p,
                 present_speed: s,
                 present_load: l,

@@ -156,6 +156,36 @@ fn noise_checksum_errors_and_timeouts_are_reported_with_times() {
     );
 }
 
+/// A reply cut short (its LEN one too high, as noise makes it) ends where the master talks
+/// again: it is reported truncated, and the retried READ of ID 1 that follows is paired with
+/// its own reply and stays in the period its first READ opened. Kept open, the cut frame
+/// would take the retry reply's 0xFF header byte as its checksum, which then checks out.
+#[test]
+fn a_cut_reply_ends_at_the_next_request_and_its_retry_stays_in_its_period() {
+    let (mut c, values) = traffic(2);
+    let (read, reply) = (c.runs[13].clone(), c.runs[14].clone());
+    c.runs[14].bytes[3] += 1;
+    let retry_t = 0.01 + 180e-6;
+    for (k, (mut run, dt)) in [(read, 0.0), (reply, 100e-6)].into_iter().enumerate() {
+        run.t = retry_t + dt;
+        c.runs.insert(15 + k, run);
+    }
+    let d = decode(&c);
+    assert_eq!(d.count("truncated"), 1, "{:?}", d.issues);
+    assert_eq!(d.count("checksum"), 0, "{:?}", d.issues);
+    let ps = periods(&d);
+    assert_eq!(ps.len(), 2);
+    assert!((ps[1].t - 0.01).abs() < 1e-12, "{}", ps[1].t);
+    let (id, fb) = &ps[1].feedback[0];
+    assert_eq!(*id, 1);
+    assert_eq!(
+        (fb.present_position, fb.present_speed, fb.present_load),
+        values[1][0]
+    );
+    let end = fb.request_end.unwrap();
+    assert!((end - (retry_t + 8.0 * BYTE_S)).abs() < 1e-12, "{end}");
+}
+
 /// Per-byte times of a capture at 1 Mbps (10 µs per byte).
 fn bytes_with_times(c: &Capture) -> Vec<(f64, u8)> {
     c.runs

@@ -9,7 +9,7 @@ pub mod telemetry;
 use crate::capture::frames::{self, Period};
 use crate::capture::Capture;
 use crate::hil::FirmwareOverBus;
-use brail_firmware::io::{ServoFeedback, TorqueRequest};
+use brail_firmware::io::{ServoFeedback, ServoReadings, TorqueRequest};
 use brail_firmware::telemetry::TelemetryRecord;
 use serde::Serialize;
 use telemetry::TelemetryComparison;
@@ -94,8 +94,7 @@ pub fn replay(capture: &Capture, mut fw: FirmwareOverBus) -> Replay {
         let ps = &periods[first..];
         for (index, p) in ps.iter().enumerate() {
             let t = ((p.t - t0) / PERIOD_S).round() * PERIOD_S;
-            let (feedback, voltage) = readings(p);
-            let out = fw.period_from(t, feedback, voltage);
+            let out = fw.period_from(t, readings(p));
             let recomputed = match out.actuator.torque {
                 TorqueRequest::Disable => [0; 6],
                 _ => out.actuator.moving_speed,
@@ -197,27 +196,33 @@ fn fraction(raw: u16) -> f64 {
 }
 
 /// The period's readings in ID order 1..=6 (the calibration table's order).
-fn readings(p: &Period) -> ([Option<ServoFeedback>; 6], [Option<u8>; 6]) {
-    let feedback = core::array::from_fn(|i| {
+fn readings(p: &Period) -> ServoReadings {
+    let mut r = ServoReadings::default();
+    for i in 0..6 {
         // The last reply of the period: a retried READ supersedes the first.
-        p.feedback
-            .iter()
-            .rev()
-            .find(|(id, _)| *id as usize == i + 1)
-            .map(|(_, f)| ServoFeedback {
+        let id = i as u8 + 1;
+        if let Some((_, f)) = p.feedback.iter().rev().find(|(fid, _)| *fid == id) {
+            r.feedback[i] = Some(ServoFeedback {
                 present_position: f.present_position,
                 present_speed: f.present_speed,
                 present_load: f.present_load,
-            })
-    });
-    let voltage = core::array::from_fn(|i| {
-        p.voltage
+            });
+            // As the master counts it, whole µs from the period's first byte: rounded, so that
+            // a logic analyser's sample grid (41.7 ns at 24 MHz) gives the master's value.
+            // Where the capture does not tell, the nominal schedule stays.
+            if let Some(end) = f.request_end {
+                let us = ((end - p.t) * 1e6).round().clamp(0.0, u16::MAX as f64);
+                r.request_us[i] = us as u16;
+            }
+        }
+        r.voltage[i] = p
+            .voltage
             .iter()
             .rev()
-            .find(|(id, _)| *id as usize == i + 1)
-            .map(|v| v.1)
-    });
-    (feedback, voltage)
+            .find(|(vid, _)| *vid == id)
+            .map(|v| v.1);
+    }
+    r
 }
 
 /// replay.csv: one row per period.
