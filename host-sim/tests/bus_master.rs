@@ -90,6 +90,22 @@ fn start_up_gets_through_a_noisy_line() {
     );
 }
 
+/// At 2e-3 a corrupted LEN sometimes makes a WRITE arrive with an extra byte, which the
+/// servo refuses with RANGE (docs/bus.md §4, *The LEN + 1 alias*; seed 16 does): that refusal
+/// is noise too, and the start-up is run again.
+#[test]
+fn start_up_gets_through_a_write_noise_lengthened() {
+    for seed in 1..=30 {
+        let (_, _, plant) = setup();
+        let c = HilConfig {
+            faults: LinkFaults::byte_errors(2e-3, seed),
+            ..Default::default()
+        };
+        let (_bus, _p, mut m) = hil::build(&c, plant);
+        m.start().unwrap_or_else(|e| panic!("seed {seed}: {e:?}"));
+    }
+}
+
 #[test]
 fn start_up_refuses_a_foreign_model() {
     let (_, _, plant) = setup();

@@ -84,15 +84,19 @@ impl<E> BusError<E> {
     }
 
     /// True for the errors a retry can cure: no reply, a corrupted or mismatched reply, and
-    /// the servo's own checksum error (it saw a corrupted instruction).
+    /// a refusal. The servo's checksum error says it saw a corrupted instruction; its range
+    /// and instruction errors can be one too: a LEN corrupted one too high makes it take the
+    /// checksum as one more parameter and the next packet's 0xFF header byte as the checksum,
+    /// which then checks out (docs/bus.md §4, *The LEN + 1 alias*). A refusal that is real
+    /// comes again, and the attempts are bounded.
     pub fn is_retryable(&self) -> bool {
-        match self {
-            BusError::Timeout { .. } | BusError::Corrupt { .. } | BusError::Unexpected { .. } => {
-                true
-            }
-            BusError::Rejected { error, .. } => error.contains(StatusError::CHECKSUM),
-            _ => false,
-        }
+        matches!(
+            self,
+            BusError::Timeout { .. }
+                | BusError::Corrupt { .. }
+                | BusError::Unexpected { .. }
+                | BusError::Rejected { .. }
+        )
     }
 }
 

@@ -66,16 +66,13 @@ pub enum StartupFault<E> {
 
 impl<E> StartupFault<E> {
     /// A failure that corrupted or lost bytes can cause, worth running the sequence again:
-    /// silence, a garbled exchange, a servo's own checksum error, a lost write seen at the
-    /// read-back. A wrong model or a refused value stays refused.
+    /// silence, a garbled exchange, a servo's own checksum error or a refusal an extra byte
+    /// causes, a lost write seen at the read-back. A wrong model stays refused.
     pub fn may_be_noise(&self) -> bool {
-        match self {
-            StartupFault::Missing | StartupFault::Bus(_) | StartupFault::Misconfigured { .. } => {
-                true
-            }
-            StartupFault::Rejected(e) => e.contains(StatusError::CHECKSUM),
-            StartupFault::WrongModel { .. } => false,
-        }
+        // Every refusal too: noise that lengthens a packet by a byte gets range and
+        // instruction errors ([`BusError::is_retryable`]); a real refusal (a locked servo) is
+        // refused again on every run.
+        !matches!(self, StartupFault::WrongModel { .. })
     }
 }
 
