@@ -5,7 +5,7 @@ use super::clock::{elapsed_us, Clock};
 use super::config::{BusConfig, VoltageRead, SERVO_COUNT};
 use super::error::{BusError, ErrorKind};
 use super::report::{BusFault, BusReport, ServoRegisters};
-use super::transport::Transport;
+use super::transport::{Transport, READ_PACKET_LEN};
 use brail_protocol::control_table as ct;
 use brail_protocol::StatusError;
 use embedded_hal::digital::OutputPin;
@@ -102,6 +102,8 @@ where
         self.period_start = start;
         let extended = self.config.period.voltage == VoltageRead::Extended;
         let len = if extended { 8 } else { 6 };
+        // A request's last stop bit is out this long after it started.
+        let request_wire_us = timing.byte_us.wrapping_mul(READ_PACKET_LEN);
         let mut sent = Some(self.request_feedback(0, len));
         for i in 0..SERVO_COUNT {
             let id = self.id(i);
@@ -109,21 +111,19 @@ where
             let attempts = self.attempts_left(start);
             let result = self.with_retries(i, attempts, |bus| {
                 let data = buf.get_mut(..len).unwrap_or(&mut []);
-                let out_at = match sent.take() {
+                let started = match sent.take() {
                     Some(request) => request?,
-                    None => {
-                        bus.request_read(id, ct::PRESENT_POSITION, len)?;
-                        bus.now_us()
-                    }
+                    None => bus.request_read(id, ct::PRESENT_POSITION, len)?,
                 };
                 bus.read_reply(id, data, &timing)
-                    .map(|alarm| (alarm, out_at))
+                    .map(|alarm| (alarm, started))
             });
             if i + 1 < SERVO_COUNT && result.is_ok() {
                 sent = Some(self.request_feedback(i + 1, len));
             }
             if let (Ok((_, at)), Some(slot)) = (&result, self.report.request_us.get_mut(i)) {
-                *slot = u16::try_from(elapsed_us(start, *at)).unwrap_or(u16::MAX);
+                let out = at.wrapping_add(request_wire_us);
+                *slot = u16::try_from(elapsed_us(start, out)).unwrap_or(u16::MAX);
             }
             self.record(i, result.map(|(alarm, _)| (alarm, buf, extended)));
         }
@@ -140,11 +140,10 @@ where
     }
 
     /// Sends the feedback READ of servo `i` (`len` bytes from Present Position); returns when
-    /// its last stop bit was out (the master's clock).
+    /// it started ([`Transport::request_read`]).
     fn request_feedback(&mut self, i: usize, len: usize) -> Result<u32, BusError<U::Error>> {
         let id = self.id(i);
-        self.bus.request_read(id, ct::PRESENT_POSITION, len)?;
-        Ok(self.bus.now_us())
+        self.bus.request_read(id, ct::PRESENT_POSITION, len)
     }
 
     /// When the last period's READs began, on the master's clock: the time stamp its

@@ -17,6 +17,10 @@ pub const RX_CAPACITY: usize = 64;
 /// Largest instruction packet the master sends (a SYNC_WRITE to six servos is 26 bytes).
 pub const TX_CAPACITY: usize = 64;
 
+/// Bytes of a READ instruction packet: FF FF, ID, LEN = 4, 0x02, address, length, checksum
+/// (\[UM\] §3-5-1).
+pub const READ_PACKET_LEN: u32 = 8;
+
 /// Whether a reply follows an instruction (the master knows the Status Return Level it
 /// configured; during start-up it may not).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,8 +115,11 @@ where
 
     /// [`Self::read`]'s request alone: READ `len` bytes at `address` of `id`. Its reply is
     /// then collected by [`Self::read_reply`], before any other transaction. A READ of the
-    /// broadcast ID is refused: no servo answers one (\[UM\] §3-3).
-    pub fn request_read(&mut self, id: u8, address: u8, len: usize) -> Result<(), U> {
+    /// broadcast ID is refused: no servo answers one (\[UM\] §3-3). Returns when it started,
+    /// on the master's clock: its last stop bit is out [`READ_PACKET_LEN`] byte times later
+    /// (what the wire does; a clock read after the direction line drops may be later, as on
+    /// the QEMU board, whose line returns only once the answer is in).
+    pub fn request_read(&mut self, id: u8, address: u8, len: usize) -> Result<u32, U> {
         if id == BROADCAST_ID {
             return Err(BusError::InvalidRequest);
         }
@@ -120,7 +127,9 @@ where
         let read = Instruction::Read { address, length };
         let n =
             encode_instruction(id, &read, &mut self.tx).map_err(|_| BusError::InvalidRequest)?;
-        self.send(n)
+        let start = self.clock.now_us();
+        self.send(n)?;
+        Ok(start)
     }
 
     /// The reply of `id` to the READ [`Self::request_read`] just sent: `out.len()` bytes
