@@ -175,6 +175,9 @@ pub struct TickClock {
     count: TickCount,
     /// The interrupt's count when it was last taken.
     taken: core::cell::Cell<u8>,
+    /// µs at the last tick taken: kept by `poll`, so that a clock reading adds the counter's
+    /// µs without multiplying the tick count (a 32-bit product, ≈ 9 µs a reading with it).
+    tick_us: core::cell::Cell<u32>,
 }
 
 impl TickClock {
@@ -182,6 +185,7 @@ impl TickClock {
         TickClock {
             count: TickCount::new(),
             taken: core::cell::Cell::new(0),
+            tick_us: core::cell::Cell::new(0),
         }
     }
 }
@@ -197,13 +201,15 @@ impl TickSource for TickClock {
         let new = now.wrapping_sub(self.taken.replace(now));
         for _ in 0..new {
             self.count.tick();
+            let period_us = PERIOD_COUNTS as u32 * US_PER_COUNT;
+            self.tick_us.set(self.tick_us.get().wrapping_add(period_us));
         }
         new > 0
     }
 }
 
 impl brail_firmware::bus::Clock for TickClock {
-    /// Ticks × 10 ms + Timer1 × 4 µs. A compare match while the counter is read would pair the
+    /// Ticks × 10 ms (kept as `tick_us`) + Timer1 × 4 µs. A compare match while the counter is read would pair the
     /// old tick count with the new (small) counter: read again then (its interrupt ran, or
     /// its flag is still pending).
     fn now_us(&self) -> u32 {
@@ -214,12 +220,7 @@ impl brail_firmware::bus::Clock for TickClock {
             let lo = read(TCNT1L) as u32;
             let counts = ((read(TCNT1H) as u32) << 8) | lo;
             if read(TIFR) & OCF1A == 0 && timer_matches() == self.taken.get() {
-                let period_us = PERIOD_COUNTS as u32 * US_PER_COUNT;
-                return self
-                    .count
-                    .ticks()
-                    .wrapping_mul(period_us)
-                    .wrapping_add(counts * US_PER_COUNT);
+                return self.tick_us.get().wrapping_add(counts * US_PER_COUNT);
             }
         }
     }
