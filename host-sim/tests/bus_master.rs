@@ -68,22 +68,29 @@ fn bus_now(bus: &std::rc::Rc<std::cell::RefCell<brail_host_sim::link::SimBus>>) 
     bus.borrow().now()
 }
 
-/// At a byte error rate of 1e-3 (about one corrupted byte in each start-up's thousand) every
-/// start-up gets through: each transaction is retried, and a run that still fails in a way
-/// noise can cause is run again after the servos' inter-byte timeout.
-#[test]
-fn start_up_gets_through_a_noisy_line() {
+/// Starts the bus at `rate` byte errors for each seed, which must get through; returns how
+/// many needed the sequence run more than once.
+fn start_ups_through_noise(rate: f64, seeds: std::ops::RangeInclusive<u64>) -> u32 {
     let mut again = 0;
-    for seed in 1..=20 {
+    for seed in seeds {
         let (_, _, plant) = setup();
         let c = HilConfig {
-            faults: LinkFaults::byte_errors(1e-3, seed),
+            faults: LinkFaults::byte_errors(rate, seed),
             ..Default::default()
         };
         let (_bus, _p, mut m) = hil::build(&c, plant);
         let r = m.start().unwrap_or_else(|e| panic!("seed {seed}: {e:?}"));
         again += (r.attempts > 1) as u32;
     }
+    again
+}
+
+/// At a byte error rate of 1e-3 (about one corrupted byte in each start-up's thousand) every
+/// start-up gets through: each transaction is retried, and a run that still fails in a way
+/// noise can cause is run again after the servos' inter-byte timeout.
+#[test]
+fn start_up_gets_through_a_noisy_line() {
+    let again = start_ups_through_noise(1e-3, 1..=20);
     assert!(
         again > 0,
         "no seed needed a second run: the retry is not exercised"
@@ -92,18 +99,10 @@ fn start_up_gets_through_a_noisy_line() {
 
 /// At 2e-3 a corrupted LEN sometimes makes a WRITE arrive with an extra byte, which the
 /// servo refuses with RANGE (docs/bus.md §4, *The LEN + 1 alias*; seed 16 does): that refusal
-/// is noise too, and the start-up is run again.
+/// is noise too, and is retried.
 #[test]
 fn start_up_gets_through_a_write_noise_lengthened() {
-    for seed in 1..=30 {
-        let (_, _, plant) = setup();
-        let c = HilConfig {
-            faults: LinkFaults::byte_errors(2e-3, seed),
-            ..Default::default()
-        };
-        let (_bus, _p, mut m) = hil::build(&c, plant);
-        m.start().unwrap_or_else(|e| panic!("seed {seed}: {e:?}"));
-    }
+    start_ups_through_noise(2e-3, 1..=30);
 }
 
 #[test]
