@@ -100,14 +100,16 @@ pub fn decode(capture: &Capture) -> Decoded {
             // Not bus traffic: the replay compares these with its own (replay.rs).
             Direction::Telemetry => continue,
         };
-        // Half duplex: once the other side talks, a frame this side left unfinished is over.
+        // A frame left unfinished is over once the other side talks (half duplex), or when
+        // a run opens with a header after the line was idle (one stream, single channel).
         // Kept open, it would take the next frame's header as its missing bytes (a LEN one too
         // high even checks out with the header's 0xFF as its checksum).
-        if let Some(other) = [1, 0].get(which) {
-            if !decoders[*other].is_idle() {
-                decoders[*other].reset();
-                out.issues
-                    .push(issue(fed_at[*other], DecodeError::Truncated));
+        let other = [1, 0].get(which).copied();
+        let own = run.bytes.starts_with(&[0xFF, 0xFF]).then_some(which);
+        for k in [other, own].into_iter().flatten() {
+            if let Some(d) = decoders.get_mut(k).filter(|d| !d.is_idle()) {
+                d.reset();
+                out.issues.push(issue(fed_at[k], DecodeError::Truncated));
             }
         }
         fed_at[which] = run.t;
@@ -191,6 +193,14 @@ fn reply_rule(id: u8, code: u8, params: &[u8]) -> Reply {
     }
 }
 
+/// The parameter count of a status reply to `instruction`: a READ's length, else none.
+fn reply_params(instruction: &Packet) -> usize {
+    match instruction.instruction() {
+        Some(Instruction::Read { length, .. }) => length as usize,
+        _ => 0,
+    }
+}
+
 #[derive(Default)]
 struct Pairing {
     /// The last instruction that may still get a reply: (packet index, id, rule).
@@ -210,7 +220,9 @@ impl Pairing {
         let is_status = match dir {
             Direction::Tx => false,
             Direction::Rx => true,
-            Direction::Unknown | Direction::Telemetry => self.looks_like_status(id, code, &params),
+            Direction::Unknown | Direction::Telemetry => {
+                self.looks_like_status(out, id, code, &params)
+            }
         };
         let index = out.packets.len();
         let direction = if is_status { "RX" } else { "TX" };
@@ -255,13 +267,18 @@ impl Pairing {
     }
 
     /// A single-channel frame is a status reply if an instruction to that ID is waiting for
-    /// one, or if it is not a well-formed instruction (status error bytes are mostly 0,
-    /// which no instruction uses).
-    fn looks_like_status(&self, id: u8, code: u8, params: &[u8]) -> bool {
+    /// one and the frame has the reply's parameter count, or if it is not a well-formed
+    /// instruction (status error bytes are mostly 0, which no instruction uses). So a retry
+    /// of a READ, which a reply's count cannot match, is the instruction it is.
+    fn looks_like_status(&self, out: &Decoded, id: u8, code: u8, params: &[u8]) -> bool {
         if id == BROADCAST_ID {
             return false;
         }
-        if matches!(self.pending, Some((_, pid, _)) if pid == id) {
+        let waiting = match self.pending {
+            Some((instr, pid, _)) if pid == id => out.packets.get(instr),
+            _ => None,
+        };
+        if waiting.is_some_and(|w| reply_params(w) == params.len()) {
             return true;
         }
         Instruction::parse(code, params).is_err()

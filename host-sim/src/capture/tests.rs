@@ -184,6 +184,14 @@ fn a_cut_reply_ends_at_the_next_request_and_its_retry_stays_in_its_period() {
     );
     let end = fb.request_end.unwrap();
     assert!((end - (retry_t + 8.0 * BYTE_S)).abs() < 1e-12, "{end}");
+    // On one channel the retry's run opens with a header after the line was idle.
+    let d = decode(&single_channel(&c));
+    assert_eq!(d.count("truncated"), 1, "{:?}", d.issues);
+    let ps = periods(&d);
+    assert!((ps[1].t - 0.01).abs() < 1e-12, "{}", ps[1].t);
+    assert_eq!(ps[1].feedback.len(), 6);
+    let fb = &ps[1].feedback[0].1;
+    assert_eq!(fb.present_position, values[1][0].0);
 }
 
 /// Per-byte times of a capture at 1 Mbps (10 µs per byte).
@@ -378,4 +386,51 @@ fn bad_telemetry_records_are_skipped_with_their_line() {
     let back = binary::read(&binary::write(&cap)).unwrap();
     assert_eq!(back.telemetry().count(), 1);
     assert!(back.warnings[0].starts_with("offset ") && back.warnings[0].contains("79 bytes"));
+}
+
+/// The noisy fixture (byte error rate 1e-3) as a logic analyser on the line would import it,
+/// one channel, a byte every 10 µs within a run and runs joined across gaps of up to 30 µs,
+/// decodes to the same feedback and request times as its two channels, period for period.
+/// Up to 3.3 s: at 3.332 s three servos answer at once (a corrupted LEN made them swallow
+/// the READs before), which one channel cannot hold.
+#[test]
+fn the_noisy_fixture_on_one_channel_decodes_as_on_two() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fixtures/jump-noise-1e-3.cap"
+    );
+    let two = text::read(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut one = Capture::default();
+    for run in two.runs.iter().filter(|r| r.t < 3.3) {
+        if run.direction == Direction::Telemetry {
+            continue; // not on the RS-485 line
+        }
+        for (k, b) in run.bytes.iter().enumerate() {
+            let t = run.t + k as f64 * BYTE_S;
+            one.push(t, Direction::Unknown, &[*b], import::RUN_GAP_S);
+        }
+    }
+    let two = Capture {
+        runs: two.runs.into_iter().filter(|r| r.t < 3.3).collect(),
+        ..Default::default()
+    };
+    let (p1, p2) = (periods(&decode(&one)), periods(&decode(&two)));
+    let mut timed = 0;
+    assert_eq!(p1.len(), p2.len());
+    assert!(p2.len() > 300, "{}", p2.len());
+    for (k, (a, b)) in p1.iter().zip(&p2).enumerate() {
+        assert!((a.t - b.t).abs() < 1e-9, "period {k}: {} vs {}", a.t, b.t);
+        let ids = |p: &frames::Period| p.feedback.iter().map(|(id, _)| *id).collect::<Vec<_>>();
+        assert_eq!(ids(a), ids(b), "period {k}");
+        for ((_, fa), (_, fb)) in a.feedback.iter().zip(&b.feedback) {
+            assert_eq!(fa.present_position, fb.present_position, "period {k}");
+            if let (Some(ea), Some(eb)) = (fa.request_end, fb.request_end) {
+                assert!((ea - eb).abs() < 1e-9, "period {k}: {ea} vs {eb}");
+                timed += 1;
+            }
+        }
+    }
+    // Every request opens a run on two channels; on one, each opens or closes a joined run.
+    let readings: usize = p2.iter().map(|p| p.feedback.len()).sum();
+    assert_eq!(timed, readings);
 }
