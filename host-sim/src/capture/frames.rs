@@ -183,28 +183,34 @@ enum Reply {
     Never,
 }
 
-fn reply_rule(id: u8, code: u8, params: &[u8]) -> Reply {
+/// Whether an instruction gets a reply, and the reply's parameter count (a READ's length,
+/// else none).
+fn reply_rule(id: u8, code: u8, params: &[u8]) -> (Reply, usize) {
     if id == BROADCAST_ID {
-        return Reply::Never;
+        return (Reply::Never, 0);
     }
     match Instruction::parse(code, params) {
-        Ok(Instruction::Read { .. }) | Ok(Instruction::Ping) => Reply::Certain,
-        _ => Reply::Maybe,
+        Ok(Instruction::Read { length, .. }) => (Reply::Certain, length as usize),
+        Ok(Instruction::Ping) => (Reply::Certain, 0),
+        _ => (Reply::Maybe, 0),
     }
 }
 
-/// The parameter count of a status reply to `instruction`: a READ's length, else none.
-fn reply_params(instruction: &Packet) -> usize {
-    match instruction.instruction() {
-        Some(Instruction::Read { length, .. }) => length as usize,
-        _ => 0,
-    }
+/// An instruction that may still get a reply.
+#[derive(Clone, Copy)]
+struct Waiting {
+    /// Its index in [`Decoded::packets`].
+    instruction: usize,
+    id: u8,
+    rule: Reply,
+    /// The reply's parameter count.
+    reply_params: usize,
 }
 
 #[derive(Default)]
 struct Pairing {
-    /// The last instruction that may still get a reply: (packet index, id, rule).
-    pending: Option<(usize, u8, Reply)>,
+    /// The last instruction that may still get a reply.
+    pending: Option<Waiting>,
 }
 
 impl Pairing {
@@ -220,17 +226,15 @@ impl Pairing {
         let is_status = match dir {
             Direction::Tx => false,
             Direction::Rx => true,
-            Direction::Unknown | Direction::Telemetry => {
-                self.looks_like_status(out, id, code, &params)
-            }
+            Direction::Unknown | Direction::Telemetry => self.looks_like_status(id, code, &params),
         };
         let index = out.packets.len();
         let direction = if is_status { "RX" } else { "TX" };
         if is_status {
             match self.pending.take() {
-                Some((instr, pid, _)) if pid == id => {
+                Some(w) if w.id == id => {
                     out.exchanges.push(Exchange {
-                        instruction: instr,
+                        instruction: w.instruction,
                         reply: Some(index),
                     });
                 }
@@ -246,14 +250,19 @@ impl Pairing {
         } else {
             let previous = self.pending.take();
             self.close(out, previous);
-            let rule = reply_rule(id, code, &params);
+            let (rule, reply_params) = reply_rule(id, code, &params);
             if rule == Reply::Never {
                 out.exchanges.push(Exchange {
                     instruction: index,
                     reply: None,
                 });
             } else {
-                self.pending = Some((index, id, rule));
+                self.pending = Some(Waiting {
+                    instruction: index,
+                    id,
+                    rule,
+                    reply_params,
+                });
             }
         }
         out.packets.push(Packet {
@@ -270,15 +279,11 @@ impl Pairing {
     /// one and the frame has the reply's parameter count, or if it is not a well-formed
     /// instruction (status error bytes are mostly 0, which no instruction uses). So a retry
     /// of a READ, which a reply's count cannot match, is the instruction it is.
-    fn looks_like_status(&self, out: &Decoded, id: u8, code: u8, params: &[u8]) -> bool {
+    fn looks_like_status(&self, id: u8, code: u8, params: &[u8]) -> bool {
         if id == BROADCAST_ID {
             return false;
         }
-        let waiting = match self.pending {
-            Some((instr, pid, _)) if pid == id => out.packets.get(instr),
-            _ => None,
-        };
-        if waiting.is_some_and(|w| reply_params(w) == params.len()) {
+        if matches!(self.pending, Some(w) if w.id == id && w.reply_params == params.len()) {
             return true;
         }
         Instruction::parse(code, params).is_err()
@@ -286,18 +291,18 @@ impl Pairing {
 
     /// An instruction whose reply window closed: paired with nothing, a timeout if the
     /// reply was certain.
-    fn close(&mut self, out: &mut Decoded, pending: Option<(usize, u8, Reply)>) {
-        if let Some((instr, id, rule)) = pending {
+    fn close(&mut self, out: &mut Decoded, pending: Option<Waiting>) {
+        if let Some(w) = pending {
             out.exchanges.push(Exchange {
-                instruction: instr,
+                instruction: w.instruction,
                 reply: None,
             });
-            if rule == Reply::Certain {
-                let t = out.packets.get(instr).map_or(0.0, |p| p.t);
+            if w.rule == Reply::Certain {
+                let t = out.packets.get(w.instruction).map_or(0.0, |p| p.t);
                 out.issues.push(BusIssue {
                     t,
                     kind: "timeout",
-                    detail: format!("no reply from ID {id}"),
+                    detail: format!("no reply from ID {}", w.id),
                 });
             }
         }
