@@ -309,12 +309,17 @@ fn torques_beyond_the_stall_saturate_and_the_joint_limit_follows_the_voltage() {
     assert_eq!(w, [0; 6]);
 }
 
+/// When servo `i`'s registers were measured on the no-retry schedule, s after the period's
+/// start: its request's time less the registers' age.
+fn nominal_sample_time_s(i: usize) -> f32 {
+    (NOMINAL_REQUEST_US[i] as i32 - REGISTER_AGE_US) as f32 * 1e-6
+}
+
 /// Each joint's measurement time is the mean sample time of its servos that answered: both
 /// legs, one leg, or none (0: the prediction is at the period's start).
 #[test]
 fn a_joint_is_measured_at_the_mean_time_of_its_servos_that_answered() {
-    let times = NOMINAL_REQUEST_US.map(|r| r as i32 - REGISTER_AGE_US);
-    let t = |i: usize| times[i] as f32 * 1e-6;
+    let t = nominal_sample_time_s;
     let mut readings = readings_for([2.0, -0.9, 0.5], [0.0; 3]);
     let stall = StallTorque::PAPER;
     let mut sensing = Sensing::new(SensingConfig::default(), 18.0);
@@ -360,13 +365,12 @@ fn a_late_request_makes_its_servos_registers_later() {
 /// rate moves with the acceleration; an unmeasured joint is left as it is.
 #[test]
 fn joint_values_move_to_the_period_start() {
-    let times = NOMINAL_REQUEST_US.map(|r| r as i32 - REGISTER_AGE_US);
     let (theta0, omega, accel) = (
         [2.0f32, -0.9, 0.5],
         [-9.0f32, 24.0, -20.0],
         [100.0, -300.0, 500.0],
     );
-    let t = |i: usize| times[i] as f32 * 1e-6;
+    let t = nominal_sample_time_s;
     // The joint's values as the mean of its two servos' readings at their times.
     let mut sample = JointSample {
         theta: [0.0; 3],
