@@ -232,7 +232,6 @@ struct JumpArgs {
     /// off). Raise it to see what a slow chip's control would do (with `--chip-pacing`).
     #[arg(long, default_value_t = 1.5)]
     overrun_factor: f64,
-
     /// ideal-sampled: the held-heel law in stance instead of the plant's τ1.
     #[arg(long)]
     rigid_heel: bool,
@@ -710,7 +709,6 @@ fn firmware_config(a: &JumpArgs) -> Result<FirmwareConfig> {
         );
     }
     c.supervisor.overrun_factor = a.overrun_factor as f32;
-
     c.actuator_time_constant = a.actuator_lag as f32;
     c.actuation.nominal_voltage = a.nominal_voltage as f32;
     c.actuation.joint_torque_limit = a.torque_limit as f32;

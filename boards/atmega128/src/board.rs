@@ -209,9 +209,9 @@ impl TickSource for TickClock {
 }
 
 impl brail_firmware::bus::Clock for TickClock {
-    /// Ticks × 10 ms (kept as `tick_us`) + Timer1 × 4 µs. A compare match while the counter is read would pair the
-    /// old tick count with the new (small) counter: read again then (its interrupt ran, or
-    /// its flag is still pending).
+    /// Ticks × 10 ms (kept as `tick_us`) + Timer1 × 4 µs. A compare match while the counter
+    /// is read would pair the old tick count with the new (small) counter: read again then
+    /// (its interrupt ran, or its flag is still pending).
     fn now_us(&self) -> u32 {
         loop {
             self.poll();
