@@ -1263,11 +1263,14 @@ fn heel_rk4(
 ) -> (f32, f32) {
     let mg = model.mass * model.params.gravity;
     let m = model.mass;
-    let f = |s: f32, th1: f32, p: f32| -> (f32, f32) {
-        let (tb, wb) = path.at(s);
-        heel_derivative(model, th1, &tb, &wb, p, m, mg)
+    // The path at the three stage points, the midpoint's once for stages 2 and 3 (a Hermite
+    // point is ≈ 6 k cycles on the ATmega128).
+    let points = [path.at(s_a), path.at(0.5 * (s_a + s_b)), path.at(s_b)];
+    let f = |stage: usize, th1: f32, p: f32| -> (f32, f32) {
+        let (tb, wb) = &points[stage];
+        heel_derivative(model, th1, tb, wb, p, m, mg)
     };
-    rk4(f, s_a, s_b, path.h, theta1, p1)
+    rk4_staged(f, (s_b - s_a) * path.h, theta1, p1)
 }
 
 /// θ1 of the foot resting on the ankle spring: τ1 = m g x_CM = −K4 θ1, i.e. −m g x_CM0/K4
@@ -1453,21 +1456,9 @@ fn stance_rk4(
     rk4_staged(f, h, theta1, sigma)
 }
 
-/// One classical RK4 step of (θ1, p) over [s_a, s_b] of a period of length h.
-fn rk4<F: Fn(f32, f32, f32) -> (f32, f32)>(
-    f: F,
-    s_a: f32,
-    s_b: f32,
-    h: f32,
-    x: f32,
-    p: f32,
-) -> (f32, f32) {
-    let points = [s_a, 0.5 * (s_a + s_b), s_b];
-    rk4_staged(|stage, x, p| f(points[stage], x, p), (s_b - s_a) * h, x, p)
-}
-
-/// The same step with the derivative given per stage point (0 start, 1 midpoint, used by
-/// stages 2 and 3, 2 end), so that what depends only on the point is evaluated once.
+/// One classical RK4 step of (θ1, p) over dt, the derivative given per stage point (0 start,
+/// 1 midpoint, used by stages 2 and 3, 2 end), so that what depends only on the point is
+/// evaluated once.
 fn rk4_staged<F: Fn(usize, f32, f32) -> (f32, f32)>(f: F, dt: f32, x: f32, p: f32) -> (f32, f32) {
     let (k1x, k1p) = f(0, x, p);
     let (k2x, k2p) = f(1, x + 0.5 * dt * k1x, p + 0.5 * dt * k1p);
