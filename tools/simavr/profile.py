@@ -7,7 +7,9 @@ debug = 2), addresses without line information (avr-libc's float routines) are n
 avr-nm. Prints the inclusive cost of each function (a function counted once per sample even
 when it appears at several depths), the self cost of the innermost function, and the
 source lines of the firmware crate that spend the most, float calls charged to their call
-site."""
+site. TREE=DEPTH[:MIN] prints the inclusive call tree instead, DEPTH frames below main, the
+nodes of at least MIN cycles (default 1000): where a function's cost goes, which the flat
+lists do not show when the same routine is reached from several callers."""
 import collections
 import os
 import re
@@ -102,6 +104,10 @@ def main():
     pcs = sorted({p for s, _ in samples for p in s})
     chains = inline_chains(elf, pcs, syms)
     total = sum(c for _, c in samples)
+    if os.environ.get("TREE"):
+        depth, _, least = os.environ["TREE"].partition(":")
+        print_tree(samples, chains, syms, int(depth), int(least or 1000), total)
+        return
     inclusive, self_cost, lines = collections.Counter(), collections.Counter(), collections.Counter()
     for stack, cycles in samples:
         frames = []  # outermost first
@@ -120,6 +126,24 @@ def main():
         print(f"\n== {title}")
         for name, c in counter.most_common(top):
             print(f"{c:>12} {100 * c / total:6.2f}%  {name}")
+
+
+def print_tree(samples, chains, syms, depth, least, total):
+    """The inclusive cost of each call path (inlined frames expanded, a frame repeated by
+    the expansion shown once), indented by depth, children in source order of their names."""
+    tree = collections.Counter()
+    for stack, cycles in samples:
+        names = []
+        for pc in stack:
+            for func, _ in reversed(chains.get(pc, [(nm_name(syms, pc), "??")])):
+                if not names or names[-1] != func:
+                    names.append(func)
+        for d in range(1, min(depth, len(names)) + 1):
+            tree[tuple(names[:d])] += cycles
+    print(f"total {total} cycles")
+    for path in sorted(tree):
+        if tree[path] >= least:
+            print(f"{tree[path]:>10}  {'  ' * (len(path) - 1)}{path[-1][:100]}")
 
 
 if __name__ == "__main__":
