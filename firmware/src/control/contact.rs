@@ -40,26 +40,7 @@ pub fn toe_reaction(
     a_b: &[f32; 3],
     heel_held: bool,
 ) -> [f32; 2] {
-    ToeReaction::new(model, dynamics, cfg, theta_dot, heel_held, a_b).at(a_b)
-}
-
-/// F = f + G a_b.
-#[derive(Clone, Copy, Debug)]
-struct Affine {
-    f: [f32; 2],
-    g: [[f32; 3]; 2],
-}
-
-impl Affine {
-    fn at(&self, a_b: &[f32; 3]) -> [f32; 2] {
-        core::array::from_fn(|r| {
-            let mut v = self.f[r];
-            for j in 0..3 {
-                v += self.g[r][j] * a_b[j];
-            }
-            v
-        })
-    }
+    ReactionTerms::new(model, dynamics, cfg, theta_dot).at(heel_held, a_b)
 }
 
 /// The terms of one state that the toe reaction at any a_b is made from: the CM's
@@ -96,121 +77,67 @@ impl ReactionTerms {
         }
     }
 
-    /// The heel force per unit τ1, 1/(d1 cos θ1) (0 past vertical).
-    fn per_tau1(&self) -> f32 {
-        if self.lever > 0.0 {
-            1.0 / self.lever
-        } else {
-            0.0
-        }
-    }
-
-    /// The toe reaction at one a_b, from its definition: θ̈1 = 0 and the heel force
-    /// τ1/(d1 cos θ1) while the held heel pushes, else θ̈1 = −τ1/M_11 and no heel force;
-    /// F = m (a_CM + g ŷ) − F_heel ŷ. [`ToeReaction::at`]'s value up to rounding, without
-    /// the affine forms (the contact limit's usual case needs this one point only).
+    /// The toe reaction at one a_b (the end of its segment).
     pub(super) fn at(&self, heel_held: bool, a_b: &[f32; 3]) -> [f32; 2] {
-        let tau1 = held_torque(&self.tau1, a_b);
+        self.along(a_b).end(heel_held)
+    }
+
+    /// The segment α a_b, α ∈ [0, 1], from this state: its products with a_b made once.
+    fn along(&self, a_b: &[f32; 3]) -> Segment<'_> {
+        let (_, m_1b) = &self.tau1;
+        let (jx, jy) = (&self.jac[0], &self.jac[1]);
+        let mut t = m_1b[0] * a_b[0];
+        let mut ja = [jx[1] * a_b[0], jy[1] * a_b[0]];
+        for j in 1..3 {
+            t += m_1b[j] * a_b[j];
+            ja[0] += jx[j + 1] * a_b[j];
+            ja[1] += jy[j + 1] * a_b[j];
+        }
+        Segment { terms: self, t, ja }
+    }
+}
+
+/// The toe reaction along α a_b: τ1 = b_1 + α M_1b a_b and a_CM = J̇ θ̇ + J_1 θ̈1 + α J_b a_b
+/// are affine in α, so F is affine on each side of the α where the held heel stops pushing.
+struct Segment<'a> {
+    terms: &'a ReactionTerms,
+    /// M_1b a_b.
+    t: f32,
+    /// J_b a_b.
+    ja: [f32; 2],
+}
+
+impl Segment<'_> {
+    /// τ1 of the held heel at α.
+    fn tau1(&self, alpha: f32) -> f32 {
+        self.terms.tau1.0 + alpha * self.t
+    }
+
+    /// F at α a_b.
+    fn at(&self, heel_held: bool, alpha: f32) -> [f32; 2] {
+        let ja = [alpha * self.ja[0], alpha * self.ja[1]];
+        self.reaction(heel_held, self.tau1(alpha), &ja)
+    }
+
+    /// F at a_b, α = 1 without its products (the contact limit's usual case).
+    fn end(&self, heel_held: bool) -> [f32; 2] {
+        self.reaction(heel_held, self.terms.tau1.0 + self.t, &self.ja)
+    }
+
+    /// F for the held heel's τ1 and J_b θ̈_b = `ja`: θ̈1 = 0 and the heel force τ1/(d1 cos θ1)
+    /// while the held heel pushes, else θ̈1 = −τ1/M_11 and no heel force;
+    /// F = m (a_CM + g ŷ) − F_heel ŷ.
+    fn reaction(&self, heel_held: bool, tau1: f32, ja: &[f32; 2]) -> [f32; 2] {
+        let r = self.terms;
         let (theta1_ddot, heel) = if heel_held && tau1 > 0.0 {
-            let heel = if self.lever > 0.0 {
-                tau1 / self.lever
-            } else {
-                0.0
-            };
-            (0.0, heel)
+            (0.0, if r.lever > 0.0 { tau1 / r.lever } else { 0.0 })
         } else {
-            (-tau1 / self.m11, 0.0)
+            (-tau1 / r.m11, 0.0)
         };
-        let a: [f32; 2] = core::array::from_fn(|r| {
-            let jac = &self.jac[r];
-            let mut a = self.v[r] + jac[0] * theta1_ddot;
-            for j in 0..3 {
-                a += jac[j + 1] * a_b[j];
-            }
-            a
-        });
-        let m = self.mass;
-        [m * a[0], m * (a[1] + self.gravity) - heel]
+        let ax = r.v[0] + r.jac[0][0] * theta1_ddot + ja[0];
+        let ay = r.v[1] + r.jac[1][0] * theta1_ddot + ja[1];
+        [r.mass * ax, r.mass * (ay + r.gravity) - heel]
     }
-}
-
-/// [`toe_reaction`] of one state as a function of a_b on the segment from 0 to a given
-/// a_b^max: θ̈1, a_CM and the heel force are affine in a_b on each side of the held heel's
-/// switch (τ1 = 0), so the state's terms are computed once and each a_b costs a few
-/// multiply-adds (the contact limit evaluates three, all on that segment).
-#[derive(Clone, Copy, Debug)]
-pub struct ToeReaction {
-    heel_held: bool,
-    /// τ1 = b_1 + M_1b a_b that keeps the held heel down (it pushes while > 0).
-    tau1: (f32, [f32; 3]),
-    /// The heel pushing: θ̈1 = 0, the heel force τ1/(d1 cos θ1).
-    pushing: Affine,
-    /// The heel free (up, or it would pull): θ̈1 = −(b_1 + M_1b a_b)/M_11, no heel force.
-    /// Not made when the held heel pushes at both ends of the segment: τ1 is affine, so it
-    /// pushes all along it (standing, the usual case).
-    free: Option<Affine>,
-}
-
-impl ToeReaction {
-    pub fn new(
-        model: &Model<f32>,
-        dynamics: &PhaseDynamics<f32>,
-        cfg: &Configuration<f32>,
-        theta_dot: &Vec4<f32>,
-        heel_held: bool,
-        segment_end: &[f32; 3],
-    ) -> Self {
-        let terms = ReactionTerms::new(model, dynamics, cfg, theta_dot);
-        Self::of_terms(&terms, heel_held, segment_end)
-    }
-
-    fn of_terms(terms: &ReactionTerms, heel_held: bool, segment_end: &[f32; 3]) -> Self {
-        let (v, jac, m) = (&terms.v, &terms.jac, terms.mass);
-        let (b1, m_1b) = terms.tau1;
-        let per_tau1 = terms.per_tau1();
-        let lift = [m * v[0], m * (v[1] + terms.gravity)];
-        let pushing = Affine {
-            f: [lift[0], lift[1] - b1 * per_tau1],
-            g: [
-                core::array::from_fn(|j| m * jac[0][j + 1]),
-                core::array::from_fn(|j| m * jac[1][j + 1] - m_1b[j] * per_tau1),
-            ],
-        };
-        let tau1 = terms.tau1;
-        let pushes = |a_b: &[f32; 3]| heel_held && held_torque(&tau1, a_b) > 0.0;
-        let free = (!pushes(&[0.0; 3]) || !pushes(segment_end)).then(|| {
-            let inv_m11 = 1.0 / terms.m11;
-            Affine {
-                f: core::array::from_fn(|r| lift[r] - m * jac[r][0] * b1 * inv_m11),
-                g: core::array::from_fn(|r| {
-                    core::array::from_fn(|j| m * (jac[r][j + 1] - jac[r][0] * m_1b[j] * inv_m11))
-                }),
-            }
-        });
-        ToeReaction {
-            heel_held,
-            tau1,
-            pushing,
-            free,
-        }
-    }
-
-    /// The toe reaction at `a_b` (on the segment given to [`Self::new`]).
-    pub fn at(&self, a_b: &[f32; 3]) -> [f32; 2] {
-        match &self.free {
-            Some(free) if !(self.heel_held && held_torque(&self.tau1, a_b) > 0.0) => free.at(a_b),
-            _ => self.pushing.at(a_b),
-        }
-    }
-}
-
-/// τ1 = b_1 + M_1b a_b of the held heel.
-fn held_torque((b1, m_1b): &(f32, [f32; 3]), a_b: &[f32; 3]) -> f32 {
-    let mut tau1 = *b1;
-    for j in 0..3 {
-        tau1 += m_1b[j] * a_b[j];
-    }
-    tau1
 }
 
 /// The largest α ∈ [0, 1] with c0 + α (c1 − c0) ≥ 0 (0 if even c0 fails).
@@ -224,8 +151,22 @@ fn largest_alpha(c0: f32, c1: f32) -> f32 {
     }
 }
 
-/// Scales `a_b` so that the predicted toe reaction meets `limits`. Returns the scaled
-/// acceleration and α (1 = unchanged).
+/// The largest α ∈ [0, 1] at which all three constraints, affine in α from `c0` to `c1`,
+/// still hold.
+fn largest_common_alpha(c0: &[f32; 3], c1: &[f32; 3]) -> f32 {
+    let mut alpha = 1.0f32;
+    for k in 0..3 {
+        let a = largest_alpha(c0[k], c1[k]);
+        if a < alpha {
+            alpha = a;
+        }
+    }
+    alpha
+}
+
+/// Scales `a_b` so that the predicted toe reaction meets `limits`: the largest α ∈ [0, 1]
+/// at which the reaction at α a_b does, exactly for the reaction's two affine pieces (the
+/// held heel pushing, then lifting). Returns the scaled acceleration and α (1 = unchanged).
 #[inline(never)] // out of the law's frame and code (once a period)
 pub fn limit_for_contact(
     model: &Model<f32>,
@@ -240,46 +181,33 @@ pub fn limit_for_contact(
     let weight = model.mass * model.params.gravity;
     let f_min = limits.min_normal_fraction * weight;
     let mu = limits.friction;
-    // The heel force is clipped at 0, which makes F a little non-affine; one refinement
-    // pass at the found α covers it.
     let constraints =
         |f: [f32; 2]| -> [f32; 3] { [f[1] - f_min, mu * f[1] - f[0], mu * f[1] + f[0]] };
-    // α = 1 whenever the command itself meets the limits (`largest_alpha`): told from the
-    // reaction at a_b alone, the affine forms are made only for a command to scale back
-    // (standing and most of the takeoff need none: ~6 k cycles a period on the ATmega128).
-    if constraints(terms.at(heel_held, a_b))
-        .iter()
-        .all(|c| *c >= 0.0)
-    {
+    let segment = terms.along(a_b);
+    let c1 = constraints(segment.end(heel_held));
+    // α = 1 whenever the command itself meets the limits (standing and most of the takeoff:
+    // the one point only).
+    if c1.iter().all(|c| *c >= 0.0) {
         return (*a_b, 1.0);
     }
-    let reaction = ToeReaction::of_terms(&terms, heel_held, a_b);
-    let c0 = constraints(reaction.at(&[0.0; 3]));
-    let c1 = constraints(reaction.at(a_b));
-    let mut alpha = 1.0f32;
-    for k in 0..3 {
-        let a = largest_alpha(c0[k], c1[k]);
-        if a < alpha {
-            alpha = a;
+    let c0 = constraints(segment.at(heel_held, 0.0));
+    // The held heel pushes at one end of the segment and not at the other: F bends where τ1
+    // crosses 0, at α_s = b_1 / (b_1 − τ1(1)).
+    let (tau0, tau_end) = (segment.tau1(0.0), segment.tau1(1.0));
+    let alpha = if heel_held && (tau0 > 0.0) != (tau_end > 0.0) {
+        let s = tau0 / (tau0 - tau_end);
+        let cs = constraints(segment.at(heel_held, s));
+        let before = largest_common_alpha(&c0, &cs);
+        if before < 1.0 {
+            before * s
+        } else {
+            s + largest_common_alpha(&cs, &c1) * (1.0 - s)
         }
-    }
+    } else {
+        largest_common_alpha(&c0, &c1)
+    };
     if !alpha.is_finite() {
         return (*a_b, 1.0);
-    }
-    if alpha < 1.0 {
-        let scaled = a_b.map(|v| alpha * v);
-        let fs = constraints(reaction.at(&scaled));
-        if fs.iter().any(|c| *c < 0.0) {
-            // Shrink once more by the same rule from the scaled point.
-            let mut beta = 1.0f32;
-            for k in 0..3 {
-                let b = largest_alpha(c0[k], fs[k]);
-                if b < beta {
-                    beta = b;
-                }
-            }
-            alpha *= beta;
-        }
     }
     (a_b.map(|v| alpha * v), alpha)
 }

@@ -279,7 +279,7 @@ fn jump_sized_state(k: u32) -> ([f64; 4], [f64; 4], [f64; 3]) {
 }
 
 #[test]
-fn the_affine_toe_reaction_equals_the_direct_one() {
+fn the_toe_reaction_equals_the_direct_one() {
     let model = Model::<f32>::new(&Params::table_i());
     let weight = model.mass * model.params.gravity;
     let mut worst = 0.0f32;
@@ -293,24 +293,91 @@ fn the_affine_toe_reaction_equals_the_direct_one() {
         let d = PhaseDynamics::new(&model, Support::Stance, &cfg, &theta_dot);
         for held in [true, false] {
             let want = toe_reaction_direct(&model, &d, &cfg, &theta_dot, &a_b, held);
-            let affine = toe_reaction(&model, &d, &cfg, &theta_dot, &a_b, held);
-            let point = contact::ReactionTerms::new(&model, &d, &cfg, &theta_dot).at(held, &a_b);
-            for got in [affine, point] {
-                for r in 0..2 {
-                    // Relative to the larger of the reaction and the weight (a reaction near 0
-                    // is a sum of terms of the weight's size).
-                    let scale = want[r].abs().max(weight);
-                    worst = worst.max((got[r] - want[r]).abs() / scale);
-                }
+            let got = toe_reaction(&model, &d, &cfg, &theta_dot, &a_b, held);
+            for r in 0..2 {
+                // Relative to the larger of the reaction and the weight (a reaction near 0
+                // is a sum of terms of the weight's size).
+                let scale = want[r].abs().max(weight);
+                worst = worst.max((got[r] - want[r]).abs() / scale);
             }
             cases += 1;
         }
     }
-    std::eprintln!(
-        "affine and point toe reaction: worst relative difference {worst:e} over {cases} cases"
-    );
+    std::eprintln!("toe reaction: worst relative difference {worst:e} over {cases} cases");
     assert_eq!(cases, 800);
     assert!(worst < 1e-5, "worst relative difference {worst:e}");
+}
+
+/// The contact limit's α is the largest that meets the limits: at α a_b the reaction (from
+/// its definition) meets them, and a little past α it does not, over states and commands of
+/// a jump's size, with the heel held (both sides of its switch) and free.
+#[test]
+fn the_contact_limit_takes_the_largest_alpha_that_meets_the_limits() {
+    let model = Model::<f32>::new(&Params::table_i());
+    let limits = ContactLimits::default();
+    let weight = model.mass * model.params.gravity;
+    let margins = |f: [f32; 2]| {
+        let (f_min, mu) = (limits.min_normal_fraction * weight, limits.friction);
+        [f[1] - f_min, mu * f[1] - f[0], mu * f[1] + f[0]]
+    };
+    let (mut scaled, mut bent, mut infeasible) = (0, 0, 0);
+    for k in 0..2000u32 {
+        let (theta, theta_dot, a_b) = jump_sized_state(k);
+        let (theta, theta_dot) = (theta.map(|v| v as f32), theta_dot.map(|v| v as f32));
+        let a_b = a_b.map(|v| 3.0 * v as f32);
+        let cfg = Configuration::new(&theta);
+        let d = PhaseDynamics::new(&model, Support::Stance, &cfg, &theta_dot);
+        for held in [true, false] {
+            let (a, alpha) = limit_for_contact(&model, &d, &cfg, &theta_dot, &a_b, held, &limits);
+            assert!((0.0..=1.0).contains(&alpha), "α = {alpha}");
+            for j in 0..3 {
+                assert_eq!(a[j], alpha * a_b[j]);
+            }
+            let at = |x: f32| {
+                let p = a_b.map(|v| x * v);
+                margins(toe_reaction_direct(&model, &d, &cfg, &theta_dot, &p, held))
+            };
+            // A tolerance of 1e-4 of the weight: the reaction's rounding in f32.
+            let tol = 1e-4 * weight;
+            if alpha == 1.0 {
+                assert!(at(1.0).iter().all(|c| *c >= -tol), "k {k}: {:?}", at(1.0));
+                continue;
+            }
+            scaled += 1;
+            if at(0.0).iter().any(|c| *c <= tol) {
+                // The state fails the limits with no shape acceleration at all: no α meets
+                // them (each constraint is scaled to where it binds, if it does).
+                infeasible += 1;
+                continue;
+            }
+            assert!(
+                at(alpha).iter().all(|c| *c >= -tol),
+                "k {k} α {alpha}: {:?}",
+                at(alpha)
+            );
+            let past = (alpha + 1e-3).min(1.0);
+            assert!(
+                at(past).iter().any(|c| *c < tol),
+                "k {k} α {alpha}: {:?}",
+                at(past)
+            );
+            let tau1 = |x: f32| {
+                let mut t = d.bias[0];
+                for j in 0..3 {
+                    t += d.mass[0][j + 1] * x * a_b[j];
+                }
+                t
+            };
+            if held && (tau1(0.0) > 0.0) != (tau1(1.0) > 0.0) {
+                bent += 1;
+            }
+        }
+    }
+    std::eprintln!("contact limit: {scaled} commands scaled, {bent} across the heel's switch, {infeasible} infeasible at rest");
+    assert!(
+        scaled > 100 && bent > 20,
+        "{scaled} scaled, {bent} across the switch"
+    );
 }
 
 /// The accuracy bound for the chips' arithmetic (f32 with fixed-point sin/cos):
