@@ -178,6 +178,9 @@ pub struct Observer {
     pub liftoff_pending: bool,
     /// What the step computed at the latest sample's θ_b, for use after it.
     sample: Sample,
+    /// The latest step's end sample's shape configuration, made once for the step's stages
+    /// there and for the law ([`Self::shape_configuration`]).
+    end: Option<ShapeTrig>,
 }
 
 /// The latest sample's θ_b and what the step computed there.
@@ -188,37 +191,34 @@ enum Sample {
     /// The shape terms: the next period's stance interval starts there (bit-identical, one
     /// evaluation fewer).
     Terms(Shape, ShapeTerms),
-    /// A held heel's shape: the law's configuration turns it by θ1 and takes its M_s
-    /// ([`Observer::shape_configuration`], [`Observer::held_mass`]).
-    Held(HeldShape),
+    /// A held heel's M_s at this step's end sample: the law takes it
+    /// ([`Observer::held_mass`]) with the end's configuration.
+    Held(HeldMass),
 }
 
-/// [`Configuration::of_shape`] and M_s at a held heel's θ_b, packed (the observer is in the
-/// ATmega128's static RAM): the shape angles' sines and cosines, M_s's upper triangle.
+/// [`Configuration::of_shape`] at θ_b, packed (the observer is in the ATmega128's static
+/// RAM): the shape angles' sines and cosines.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
-struct HeldShape {
+struct ShapeTrig {
     theta_b: Shape,
     sin_q: Shape,
     cos_q: Shape,
-    ms: [f32; 10],
 }
 
-impl HeldShape {
-    fn new(cfg: &Configuration<f32>, ms: &Mat4<f32>) -> Self {
-        // M_s's upper triangle row by row, written out (as a loop, its index arithmetic and
-        // bounds checks cost the ATmega128 more than the copies).
-        let upper = [
-            ms[0][0], ms[0][1], ms[0][2], ms[0][3], ms[1][1], ms[1][2], ms[1][3], ms[2][2],
-            ms[2][3], ms[3][3],
-        ];
+impl ShapeTrig {
+    fn new(cfg: &Configuration<f32>) -> Self {
         let tail = |v: &Vec4<f32>| [v[1], v[2], v[3]];
-        HeldShape {
+        ShapeTrig {
             theta_b: tail(&cfg.theta),
             sin_q: tail(&cfg.sin_q),
             cos_q: tail(&cfg.cos_q),
-            ms: upper,
         }
+    }
+
+    /// Made at these very angles (bit for bit: `of_shape` of them gives these values).
+    fn is_at(&self, theta_b: &Shape) -> bool {
+        (0..JOINT_COUNT).all(|j| self.theta_b[j].to_bits() == theta_b[j].to_bits())
     }
 
     /// The configuration it was made from, bit for bit (q1 = 0: sin 0, cos 1).
@@ -229,6 +229,25 @@ impl HeldShape {
             sin_q: [0.0, s[0], s[1], s[2]],
             cos_q: [1.0, c[0], c[1], c[2]],
         }
+    }
+}
+
+/// M_s at a held heel's θ_b, packed: its upper triangle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+struct HeldMass {
+    ms: [f32; 10],
+}
+
+impl HeldMass {
+    fn new(ms: &Mat4<f32>) -> Self {
+        // M_s's upper triangle row by row, written out (as a loop, its index arithmetic and
+        // bounds checks cost the ATmega128 more than the copies).
+        let upper = [
+            ms[0][0], ms[0][1], ms[0][2], ms[0][3], ms[1][1], ms[1][2], ms[1][3], ms[2][2],
+            ms[2][3], ms[3][3],
+        ];
+        HeldMass { ms: upper }
     }
 
     fn write_mass(&self, m: &mut Mat4<f32>) {
@@ -319,19 +338,6 @@ fn terms_of(model: &Model<f32>, cfg: &Configuration<f32>, rows: Rows) -> ShapeTe
     }
 }
 
-/// A stage of the liftoff test made at `s` into `out`, with both rows (M_f's for a take-off
-/// there or from there, [`Observer::take_off_at`]: ≈ 1.5 k cycles on the ATmega128 against a
-/// shape evaluation's ≈ 19 k), and the shape CM's velocity there (θ1 = 0), both from one
-/// configuration (out of line: that stays out of `liftoff_period`'s frame, on the
-/// ATmega128's deepest stack path).
-#[inline(never)]
-fn liftoff_stage(model: &Model<f32>, path: &ShapePath, s: f32, out: &mut Stage) -> [f32; 2] {
-    let (tb, wb) = path.at(s);
-    let cfg = Configuration::of_shape(&tb);
-    *out = (terms_of(model, &cfg, Rows::Both), wb, tb);
-    model.shape_cm_velocity(&cfg, &wb)
-}
-
 /// The shape CM's velocity (θ1 = 0) at a stage.
 #[inline(never)]
 fn shape_cm_velocity(model: &Model<f32>, (_, wb, tb): &Stage) -> [f32; 2] {
@@ -377,6 +383,7 @@ impl Observer {
             flight_time: 0.0,
             liftoff_pending: false,
             sample: Sample::None,
+            end: None,
         }
     }
 
@@ -419,7 +426,7 @@ impl Observer {
         let mf = if t.rows.has(Rows::Flight) {
             &t.mf
         } else {
-            made = shape_terms(model, theta_b, Rows::Flight).mf;
+            made = terms_of(model, &self.shape_config(theta_b), Rows::Flight).mf;
             &made
         };
         let mut l = mf[0] * theta1_dot;
@@ -460,6 +467,7 @@ impl Observer {
     /// One period: integrates from the previous sample to the current one.
     #[inline(never)]
     pub fn step(&mut self, model: &Model<f32>, input: &StepInput) -> ObserverEvent {
+        self.make_end(input.theta1);
         let path = ShapePath::hermite(
             input.h,
             *input.theta0,
@@ -614,19 +622,55 @@ impl Observer {
     /// its start stage.
     #[inline(never)]
     fn hold_heel(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
-        let cfg = Configuration::of_shape(theta_b);
+        let cfg = self.shape_config(theta_b);
         let x0 = model.center_of_mass(&cfg)[0];
         let ms = model.stance_mass_matrix(&cfg);
         self.theta1 = deflection(model, x0);
         self.momentum = constraint_sigma(&ms[0], omega_b);
         self.mode = ContactMode::HeelDown;
-        self.sample = Sample::Held(HeldShape::new(&cfg, &ms));
+        self.sample = Sample::Held(HeldMass::new(&ms));
     }
 
     /// [`Configuration::of_shape`] at θ_b, from the step when it made it there.
     pub fn shape_configuration(&self, theta_b: &Shape) -> Configuration<f32> {
-        match &self.sample {
-            Sample::Held(h) if h.theta_b == *theta_b => h.configuration(),
+        self.shape_config(theta_b)
+    }
+
+    /// The end sample's shape configuration, once a step. Out of line: the configuration
+    /// stays out of `step`'s frame, on the ATmega128's deepest stack path.
+    #[inline(never)]
+    fn make_end(&mut self, theta_b: &Shape) {
+        self.end = Some(ShapeTrig::new(&Configuration::of_shape(theta_b)));
+        // A held heel's M_s is of the previous end: this step holds the heel again or not.
+        if matches!(self.sample, Sample::Held(_)) {
+            self.sample = Sample::None;
+        }
+    }
+
+    /// A stage of the liftoff test made at `s` into `out`, with both rows (M_f's for a
+    /// take-off there or from there, [`Self::take_off_at`]: ≈ 1.5 k cycles on the ATmega128
+    /// against a shape evaluation's ≈ 19 k), and the shape CM's velocity there (θ1 = 0),
+    /// both from one configuration (out of line: that stays out of `liftoff_period`'s frame,
+    /// on the ATmega128's deepest stack path).
+    #[inline(never)]
+    fn liftoff_stage(
+        &self,
+        model: &Model<f32>,
+        path: &ShapePath,
+        s: f32,
+        out: &mut Stage,
+    ) -> [f32; 2] {
+        let (tb, wb) = path.at(s);
+        let cfg = self.shape_config(&tb);
+        *out = (terms_of(model, &cfg, Rows::Both), wb, tb);
+        model.shape_cm_velocity(&cfg, &wb)
+    }
+
+    /// [`Configuration::of_shape`] at θ_b: the end sample's from the step's start when θ_b is
+    /// it (≈ 4.4 k cycles on the ATmega128, which the step and the law both need).
+    fn shape_config(&self, theta_b: &Shape) -> Configuration<f32> {
+        match &self.end {
+            Some(e) if e.is_at(theta_b) => e.configuration(),
             _ => Configuration::of_shape(theta_b),
         }
     }
@@ -636,7 +680,7 @@ impl Observer {
     /// Written in place: a returned matrix is a 64-byte copy or two on the ATmega128.
     pub fn held_mass(&self, theta_b: &Shape, mass: &mut Mat4<f32>) -> bool {
         match &self.sample {
-            Sample::Held(h) if h.theta_b == *theta_b => {
+            Sample::Held(h) if self.end.as_ref().is_some_and(|e| e.is_at(theta_b)) => {
                 h.write_mass(mass);
                 true
             }
@@ -652,7 +696,7 @@ impl Observer {
         let (tb, wb) = path.at(s);
         match self.sample {
             Sample::Terms(tb0, t) if tb0 == tb && t.rows.has(rows) => (t, wb, tb),
-            _ => (shape_terms(model, &tb, rows), wb, tb),
+            _ => (terms_of(model, &self.shape_config(&tb), rows), wb, tb),
         }
     }
 
@@ -835,7 +879,7 @@ impl Observer {
         let mut vy_a = self.stance_cm_velocity_y(&a, &v0_a);
         for s_a in [0.0, 0.5] {
             let half = (s_a, s_a + 0.5);
-            let v0_b = liftoff_stage(model, path, half.1, &mut b);
+            let v0_b = self.liftoff_stage(model, path, half.1, &mut b);
             let exact = Midpoint::Exact;
             let (fell, kept) = self.liftoff_interval(
                 model,
@@ -853,7 +897,7 @@ impl Observer {
                     let v0_m = if kept {
                         shape_cm_velocity(model, &m)
                     } else {
-                        liftoff_stage(model, path, quarter.1, &mut m)
+                        self.liftoff_stage(model, path, quarter.1, &mut m)
                     };
                     let mean = Midpoint::MeanOfEnds;
                     let end = (&m, v0_m);
@@ -1104,7 +1148,7 @@ impl Observer {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
         let (tb_e, wb_e) = path.at(1.0);
-        let t_e = shape_terms(model, &tb_e, Rows::Flight);
+        let t_e = terms_of(model, &self.shape_config(&tb_e), Rows::Flight);
         let f0 = row_rate(&t0.mf, l, &wb0);
         let fm = row_rate(&shape_terms(model, &tb_m, Rows::Flight).mf, l, &wb_m);
         let f1 = row_rate(&t_e.mf, l, &wb_e);
@@ -1124,7 +1168,7 @@ impl Observer {
     fn terms_at(&self, model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
         match &self.sample {
             Sample::Terms(tb, t) if tb == theta_b && t.rows.has(rows) => *t,
-            _ => shape_terms(model, theta_b, rows),
+            _ => terms_of(model, &self.shape_config(theta_b), rows),
         }
     }
 

@@ -492,7 +492,7 @@ fn a_kept_midpoint_stage_is_the_one_made_there() {
                 continue;
             }
             let mut made = first;
-            let v0 = liftoff_stage(&m, &path, s_mid, &mut made);
+            let v0 = o.liftoff_stage(&m, &path, s_mid, &mut made);
             assert_eq!(mid, made, "case {k} from {s_a}");
             assert_eq!(shape_cm_velocity(&m, &mid), v0, "case {k} from {s_a}");
             if heel_up {
@@ -563,7 +563,8 @@ fn a_take_off_from_the_known_stages_is_the_evaluated_one() {
         ] {
             let stage_at = |s: f32| {
                 let mut st = (shape_terms(&m, &POSTURE, Rows::Stance), [0.0; 3], POSTURE);
-                let v0 = liftoff_stage(&m, &path, s, &mut st);
+                let v0 = Observer::at_rest(ObserverConfig::default(), &m, &POSTURE)
+                    .liftoff_stage(&m, &path, s, &mut st);
                 (st, v0)
             };
             let (at, v0) = stage_at(s_a);
