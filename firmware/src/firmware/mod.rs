@@ -148,6 +148,20 @@ struct ActuatorLag {
 
 /// |dt − T|/τ up to which [`ActuatorLag::step_over`] takes e^(−δ) from its polynomial.
 const NEAR_PERIOD: f32 = 0.25;
+/// |dt − T|/τ up to which it takes e^(−δ) as (e^(−δ/8))⁸, the polynomial at δ/8: periods of
+/// T ± 8 ms at τ = 4 ms, the ATmega128's long ones at its own pace.
+const FAR_PERIOD: f32 = 2.0;
+
+/// e^(−δ) for |δ| ≤ 1/4: 1 − δ(1 − δ(1/2 − δ(1/6 − δ(1/24 − δ(1/120 − δ/720))))), whose
+/// remainder is below δ⁷/7! ≈ 1.2e-8 (f32's own rounding is 6e-8).
+fn exp_neg_small(delta: f32) -> f32 {
+    let c = [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0];
+    let mut p = 0.0f32;
+    for k in c {
+        p = k - delta * p;
+    }
+    1.0 - delta * p
+}
 
 impl ActuatorLag {
     fn new(tau: f32, period: f32) -> Self {
@@ -177,22 +191,26 @@ impl ActuatorLag {
 
     /// 1 − e^(−dt/τ), the step over a period of `dt` ([`lag_step`]). On the chip dt is the
     /// clock's and never the nominal T to the bit, and libm's `expf` with the divide was
-    /// ≈ 3 k cycles a period on the ATmega128. Near T: e^(−dt/τ) = e^(−T/τ) e^(−δ) with
-    /// δ = (dt − T)/τ, the second factor by its Taylor polynomial to δ⁶, whose remainder is
-    /// below δ⁷/7! ≈ 1.2e-8 for |δ| ≤ 1/4 (f32's own rounding is 6e-8). Farther: `lag_step`.
+    /// ≈ 3.7 k cycles a period on the ATmega128. Near T: e^(−dt/τ) = e^(−T/τ) e^(−δ) with
+    /// δ = (dt − T)/τ, the second factor by [`exp_neg_small`]; up to |δ| = 2 as its eighth
+    /// power at δ/8 (three squarings, ≈ 1.6 k cycles). Farther: `lag_step`.
     fn step_over(&self, dt: f32) -> f32 {
         if dt == self.period {
             return self.step;
         }
         let delta = (dt - self.period) * self.inv_tau;
-        if self.inv_tau > 0.0 && delta.abs() <= NEAR_PERIOD {
-            // e^(−δ) = 1 − δ(1 − δ(1/2 − δ(1/6 − δ(1/24 − δ(1/120 − δ/720))))).
-            let c = [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0];
-            let mut p = 0.0f32;
-            for k in c {
-                p = k - delta * p;
+        if self.inv_tau > 0.0 {
+            let size = delta.abs();
+            if size <= NEAR_PERIOD {
+                return 1.0 - self.decay * exp_neg_small(delta);
             }
-            return 1.0 - self.decay * (1.0 - delta * p);
+            if size <= FAR_PERIOD {
+                let mut e = exp_neg_small(0.125 * delta);
+                for _ in 0..3 {
+                    e *= e;
+                }
+                return 1.0 - self.decay * e;
+            }
         }
         lag_step(self.tau, dt)
     }

@@ -1,3 +1,5 @@
+extern crate std;
+
 use super::*;
 use crate::io::{Command, ServoFeedback, ServoReadings};
 use crate::joints::CALIBRATION;
@@ -387,23 +389,35 @@ fn the_end_acceleration_follows_the_lag_from_the_start_and_the_mean() {
 }
 
 /// The lag's step over a period of the clock's length: near the nominal period by its
-/// polynomial, within 2 ulp of 1 − e^(−dt/τ) in f64; the nominal period's own step; libm's
-/// farther out (where the polynomial would not hold: it fails there if taken).
+/// polynomial, within 2 ulp of 1 − e^(−dt/τ) in f64; out to T ± 8 ms by its eighth power,
+/// within 8 ulp (three squarings, and the cancellation in 1 − e at the short end); the
+/// nominal period's own step; libm's farther out (where neither would hold: it fails there
+/// if taken).
 #[test]
 fn the_lag_step_near_the_period_is_the_exponential() {
     let (tau, period) = (0.004f32, 0.01f32);
     let lag = ActuatorLag::new(tau, period);
     assert_eq!(lag.step_over(period), lag.step);
-    for k in -100..=100 {
-        let dt = period + k as f32 * 1e-5; // ±1 ms, |δ| ≤ 1/4
+    let mut worst = [0.0f64; 2];
+    for k in -800i32..=800 {
+        let dt = period + k as f32 * 1e-5; // ±8 ms, |δ| ≤ 2
         let exact = 1.0 - (-(dt as f64) / tau as f64).exp();
         let got = lag.step_over(dt) as f64;
+        let ulps = (got - exact).abs() / (f32::EPSILON as f64 * exact);
+        let near = k.abs() <= 100; // ±1 ms, |δ| ≤ 1/4
+        let w = &mut worst[usize::from(!near)];
+        *w = w.max(ulps);
         assert!(
-            (got - exact).abs() <= 2.0 * f32::EPSILON as f64 * exact,
+            ulps <= if near { 2.0 } else { 8.0 },
             "dt = {dt}: {got} vs {exact}"
         );
     }
-    for dt in [0.0f32, 0.002, 0.015, 0.03] {
+    std::eprintln!(
+        "lag step: worst {:.2} ulp near T, {:.2} ulp out to ±8 ms",
+        worst[0],
+        worst[1]
+    );
+    for dt in [0.0f32, 0.0015, 0.0185, 0.03] {
         assert_eq!(lag.step_over(dt), lag_step(tau, dt), "dt = {dt}");
     }
     assert_eq!(ActuatorLag::new(0.0, period).step_over(0.0123), 1.0);
