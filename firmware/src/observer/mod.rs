@@ -693,7 +693,12 @@ impl Observer {
     /// or restart came between): the same values, computed once.
     #[inline(always)] // a frame of its own would deepen the stance path's stack
     fn stage(&self, model: &Model<f32>, path: &ShapePath, s: f32, rows: Rows) -> Stage {
-        let (tb, wb) = path.at(s);
+        self.stage_of(model, path.at(s), rows)
+    }
+
+    /// [`Self::stage`] at a path point already made.
+    #[inline(always)] // as `stage`
+    fn stage_of(&self, model: &Model<f32>, (tb, wb): (Shape, Shape), rows: Rows) -> Stage {
         match self.sample {
             Sample::Terms(tb0, t) if tb0 == tb && t.rows.has(rows) => (t, wb, tb),
             _ => (terms_of(model, &self.shape_config(&tb), rows), wb, tb),
@@ -824,12 +829,20 @@ impl Observer {
         };
         let h = (s_b - s_a) * path.h;
         let eq = deflection(model, last.0.x0);
-        let mut end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
         let mut exact_mid = !heel_down && !mid_from_ends;
-        if heel_down && end.0 > eq && !mid_from_ends {
-            mid = self.stage(model, path, s_mid, mid_rows);
+        let mut end;
+        if heel_down && !mid_from_ends {
+            // The first stage's derivative is the same in both passes (the start's terms, θ1
+            // and σ); the midpoint's θ_b and θ̇_b are the path's already.
+            let k1 = stance_derivative(model.mass * model.params.gravity, first, theta1, sigma);
+            end = stance_rk4_from(model, [first, &mid, last], h, (theta1, sigma), k1);
+            if end.0 > eq {
+                mid = self.stage_of(model, (mid.2, mid.1), mid_rows);
+                end = stance_rk4_from(model, [first, &mid, last], h, (theta1, sigma), k1);
+                exact_mid = true;
+            }
+        } else {
             end = stance_rk4(model, [first, &mid, last], h, theta1, sigma);
-            exact_mid = true;
         }
         let kept = match keep_mid {
             Some(out) if exact_mid => {
@@ -1481,8 +1494,15 @@ fn contact_shape(input: &StepInput, at: f32) -> Shape {
     before_contact(input).at(at).0
 }
 
+/// The toe-pinned (θ̇1, σ̇) at a stage: θ̇1 from M_s's row, σ̇ = −m g x_CM (`mg` = m g).
+#[inline(always)] // in the RK4's stages as it was when it was their closure (≈ 0.1 k a call)
+fn stance_derivative(mg: f32, (t, wb, _): &Stage, th1: f32, sg: f32) -> (f32, f32) {
+    let (sin1, cos1) = libm_sin_cos(th1);
+    let x_cm = t.x0 * cos1 - t.y0 * sin1;
+    (row_rate(&t.ms, sg, wb), -mg * x_cm)
+}
+
 /// The toe-pinned (θ1, σ) RK4 step over the stages (start, midpoint, end).
-#[inline(never)] // its closure's state stays out of the stance interval's frame
 fn stance_rk4(
     model: &Model<f32>,
     stages: [&Stage; 3],
@@ -1490,21 +1510,39 @@ fn stance_rk4(
     theta1: f32,
     sigma: f32,
 ) -> (f32, f32) {
+    let k1 = stance_derivative(model.mass * model.params.gravity, stages[0], theta1, sigma);
+    stance_rk4_from(model, stages, h, (theta1, sigma), k1)
+}
+
+/// [`stance_rk4`] with the start's derivative `k1` given ([`stance_derivative`]).
+#[inline(never)] // its closure's state stays out of the stance interval's frame
+fn stance_rk4_from(
+    model: &Model<f32>,
+    stages: [&Stage; 3],
+    h: f32,
+    (theta1, sigma): (f32, f32),
+    k1: (f32, f32),
+) -> (f32, f32) {
     let mg = model.mass * model.params.gravity;
-    let f = |stage: usize, th1: f32, sg: f32| -> (f32, f32) {
-        let (t, wb, _) = stages[stage];
-        let (sin1, cos1) = libm_sin_cos(th1);
-        let x_cm = t.x0 * cos1 - t.y0 * sin1;
-        (row_rate(&t.ms, sg, wb), -mg * x_cm)
-    };
-    rk4_staged(f, h, theta1, sigma)
+    let f = |stage: usize, th1: f32, sg: f32| stance_derivative(mg, stages[stage], th1, sg);
+    rk4_staged_from(k1, f, h, theta1, sigma)
 }
 
 /// One classical RK4 step of (θ1, p) over dt, the derivative given per stage point (0 start,
 /// 1 midpoint, used by stages 2 and 3, 2 end), so that what depends only on the point is
 /// evaluated once.
 fn rk4_staged<F: Fn(usize, f32, f32) -> (f32, f32)>(f: F, dt: f32, x: f32, p: f32) -> (f32, f32) {
-    let (k1x, k1p) = f(0, x, p);
+    rk4_staged_from(f(0, x, p), f, dt, x, p)
+}
+
+/// [`rk4_staged`] with the start's derivative `(k1x, k1p)` given.
+fn rk4_staged_from<F: Fn(usize, f32, f32) -> (f32, f32)>(
+    (k1x, k1p): (f32, f32),
+    f: F,
+    dt: f32,
+    x: f32,
+    p: f32,
+) -> (f32, f32) {
     let (k2x, k2p) = f(1, x + 0.5 * dt * k1x, p + 0.5 * dt * k1p);
     let (k3x, k3p) = f(1, x + 0.5 * dt * k2x, p + 0.5 * dt * k2p);
     let (k4x, k4p) = f(2, x + dt * k3x, p + dt * k3p);
