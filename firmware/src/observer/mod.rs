@@ -622,7 +622,11 @@ impl Observer {
     /// its start stage.
     #[inline(never)]
     fn hold_heel(&mut self, model: &Model<f32>, theta_b: &Shape, omega_b: &Shape) {
-        let cfg = self.shape_config(theta_b);
+        // θ_b is the end sample's (`step`'s only caller).
+        let cfg = match &self.end {
+            Some(e) => e.configuration(),
+            None => Configuration::of_shape(theta_b),
+        };
         let x0 = model.center_of_mass(&cfg)[0];
         let ms = model.stance_mass_matrix(&cfg);
         self.theta1 = deflection(model, x0);
