@@ -4,7 +4,8 @@
 //! only pushes; sampled at 100 Hz it cannot react within a period to a toe that starts to
 //! lift, and the light foot then spins about the heel. So before the torques are computed,
 //! the commanded shape acceleration is scaled back toward zero, a_b ← α a_b, α ∈ [0, 1], just
-//! enough for the predicted toe reaction to meet the limits (the reaction is affine in a_b).
+//! enough for the predicted toe reaction to meet the limits (along α a_b the reaction is
+//! affine in α on each side of where a held heel stops pushing).
 
 use super::PhaseDynamics;
 use crate::model::{Configuration, Model, Vec4};
