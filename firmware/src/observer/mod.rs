@@ -426,7 +426,7 @@ impl Observer {
         let mf = if t.rows.has(Rows::Flight) {
             &t.mf
         } else {
-            made = terms_of(model, &self.shape_config(theta_b), Rows::Flight).mf;
+            made = terms_of(model, &self.shape_configuration(theta_b), Rows::Flight).mf;
             &made
         };
         let mut l = mf[0] * theta1_dot;
@@ -635,11 +635,6 @@ impl Observer {
         self.sample = Sample::Held(HeldMass::new(&ms));
     }
 
-    /// [`Configuration::of_shape`] at θ_b, from the step when it made it there.
-    pub fn shape_configuration(&self, theta_b: &Shape) -> Configuration<f32> {
-        self.shape_config(theta_b)
-    }
-
     /// The end sample's shape configuration, once a step. Out of line: the configuration
     /// stays out of `step`'s frame, on the ATmega128's deepest stack path.
     #[inline(never)]
@@ -665,14 +660,14 @@ impl Observer {
         out: &mut Stage,
     ) -> [f32; 2] {
         let (tb, wb) = path.at(s);
-        let cfg = self.shape_config(&tb);
+        let cfg = self.shape_configuration(&tb);
         *out = (terms_of(model, &cfg, Rows::Both), wb, tb);
         model.shape_cm_velocity(&cfg, &wb)
     }
 
-    /// [`Configuration::of_shape`] at θ_b: the end sample's from the step's start when θ_b is
-    /// it (≈ 4.4 k cycles on the ATmega128, which the step and the law both need).
-    fn shape_config(&self, theta_b: &Shape) -> Configuration<f32> {
+    /// [`Configuration::of_shape`] at θ_b: the end sample's, made at the step's start, when θ_b
+    /// is it (≈ 4.4 k cycles on the ATmega128, which the step and the law both need).
+    pub fn shape_configuration(&self, theta_b: &Shape) -> Configuration<f32> {
         match &self.end {
             Some(e) if e.is_at(theta_b) => e.configuration(),
             _ => Configuration::of_shape(theta_b),
@@ -705,7 +700,11 @@ impl Observer {
     fn stage_of(&self, model: &Model<f32>, (tb, wb): (Shape, Shape), rows: Rows) -> Stage {
         match self.sample {
             Sample::Terms(tb0, t) if tb0 == tb && t.rows.has(rows) => (t, wb, tb),
-            _ => (terms_of(model, &self.shape_config(&tb), rows), wb, tb),
+            _ => (
+                terms_of(model, &self.shape_configuration(&tb), rows),
+                wb,
+                tb,
+            ),
         }
     }
 
@@ -1165,7 +1164,7 @@ impl Observer {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
         let (tb_e, wb_e) = path.at(1.0);
-        let t_e = terms_of(model, &self.shape_config(&tb_e), Rows::Flight);
+        let t_e = terms_of(model, &self.shape_configuration(&tb_e), Rows::Flight);
         let f0 = row_rate(&t0.mf, l, &wb0);
         let fm = row_rate(&shape_terms(model, &tb_m, Rows::Flight).mf, l, &wb_m);
         let f1 = row_rate(&t_e.mf, l, &wb_e);
@@ -1185,7 +1184,7 @@ impl Observer {
     fn terms_at(&self, model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
         match &self.sample {
             Sample::Terms(tb, t) if tb == theta_b && t.rows.has(rows) => *t,
-            _ => terms_of(model, &self.shape_config(theta_b), rows),
+            _ => terms_of(model, &self.shape_configuration(theta_b), rows),
         }
     }
 
