@@ -906,25 +906,22 @@ impl Firmware {
         support: Support,
         theta_b: &[f32; JOINT_COUNT],
         theta_dot: &[f32; 4],
-    ) -> (Configuration<f32>, PhaseDynamics<f32>) {
+        at: &mut (Configuration<f32>, PhaseDynamics<f32>),
+    ) {
         let shape = self.observer.shape_configuration(theta_b);
-        let cfg = match support {
-            Support::Stance => shape.with_foot(self.observer.theta1),
-            Support::Flight => shape,
-        };
         // Filled in place (each matrix passed by value is a 64-byte copy on the ATmega128).
-        let mut dynamics = PhaseDynamics {
-            support,
-            mass: [[0.0; 4]; 4],
-            bias: [0.0; 4],
-        };
+        let (cfg, dynamics) = at;
+        dynamics.support = support;
         let held =
             support == Support::Stance && self.observer.held_mass(theta_b, &mut dynamics.mass);
         if !held {
             dynamics.mass = PhaseDynamics::mass_of(&self.model, support, &shape);
         }
-        dynamics.set_bias(&self.model, &cfg, theta_dot);
-        (cfg, dynamics)
+        *cfg = match support {
+            Support::Stance => shape.with_foot(self.observer.theta1),
+            Support::Flight => shape,
+        };
+        dynamics.set_bias(&self.model, cfg, theta_dot);
     }
 
     #[inline(never)]
@@ -938,7 +935,19 @@ impl Firmware {
     ) -> LawResult {
         let (reference, gains, support) = self.reference(phase, now_us);
         let theta_dot = [self.observer.theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
-        let at = self.law_dynamics(support, theta_b, &theta_dot);
+        let mut at = (
+            Configuration {
+                theta: [0.0; 4],
+                sin_q: [0.0; 4],
+                cos_q: [0.0; 4],
+            },
+            PhaseDynamics {
+                support,
+                mass: [[0.0; 4]; 4],
+                bias: [0.0; 4],
+            },
+        );
+        self.law_dynamics(support, theta_b, &theta_dot, &mut at);
         let (cfg, dynamics) = (&at.0, &at.1);
         let a_b = control::shape_acceleration(&cfg.theta, &theta_dot, &reference, &gains);
         let heel_held = support == Support::Stance && self.observer.mode == ContactMode::HeelDown;

@@ -119,7 +119,9 @@ impl<S: Scalar> PhaseGait<S> {
     /// θ_b^d(0), the phase's first posture: [`Self::start`]'s θ without its products (the
     /// supervisor reads the touchdown's every period).
     pub fn start_posture(&self) -> [S; 3] {
-        self.coeffs.map(|a| a[0])
+        // Indexed, not `map`: that copies the whole 60-byte table first on the ATmega128.
+        let c = &self.coeffs;
+        [c[0][0], c[1][0], c[2][0]]
     }
 
     /// θ̇_b^d(t) alone.
