@@ -101,9 +101,22 @@ impl<S: Scalar> PhaseDynamics<S> {
 
     /// M of the phase (it depends on the shape alone: `cfg` may be the shape's, θ1 = 0).
     pub fn mass_of(model: &Model<S>, support: Support, cfg: &Configuration<S>) -> Mat4<S> {
+        let mut m = [[S::ZERO; 4]; 4];
+        Self::write_mass_of(model, support, cfg, &mut m);
+        m
+    }
+
+    /// [`Self::mass_of`] written into `out` (a returned matrix is a 64-byte copy on the
+    /// ATmega128).
+    pub fn write_mass_of(
+        model: &Model<S>,
+        support: Support,
+        cfg: &Configuration<S>,
+        out: &mut Mat4<S>,
+    ) {
         match support {
-            Support::Stance => model.stance_mass_matrix(cfg),
-            Support::Flight => model.flight_mass_matrix(cfg),
+            Support::Stance => model.stance_mass_matrix_into(cfg, out),
+            Support::Flight => model.flight_mass_matrix_into(cfg, out),
         }
     }
 

@@ -915,7 +915,7 @@ impl Firmware {
         let held =
             support == Support::Stance && self.observer.held_mass(theta_b, &mut dynamics.mass);
         if !held {
-            dynamics.mass = PhaseDynamics::mass_of(&self.model, support, &shape);
+            PhaseDynamics::write_mass_of(&self.model, support, &shape, &mut dynamics.mass);
         }
         *cfg = match support {
             Support::Stance => shape.with_foot(self.observer.theta1),

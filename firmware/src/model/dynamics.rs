@@ -117,15 +117,22 @@ impl<S: Scalar> Model<S> {
 
     /// M_s(θ_b), eq. (5). Depends on θ2..θ4 only.
     pub fn stance_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
-        self.mass_matrix(&self.a_stance, cfg)
+        let mut m = [[S::ZERO; 4]; 4];
+        self.stance_mass_matrix_into(cfg, &mut m);
+        m
     }
 
-    /// Tᵀ D T of `a` at `cfg` with the rotors on its shape rows: M_s or M_f.
-    fn mass_matrix(&self, a: &Mat4<S>, cfg: &Configuration<S>) -> Mat4<S> {
-        let mut m = [[S::ZERO; 4]; 4];
-        Self::congruence_of_inertia(a, cfg, &mut m);
-        self.add_rotors(&mut m);
-        m
+    /// [`Self::stance_mass_matrix`] written into `out` (a returned matrix is a 64-byte copy on
+    /// the ATmega128).
+    pub fn stance_mass_matrix_into(&self, cfg: &Configuration<S>, out: &mut Mat4<S>) {
+        self.mass_matrix_into(&self.a_stance, cfg, out);
+    }
+
+    /// Tᵀ D T of `a` at `cfg` with the rotors on its shape rows, M_s or M_f, into `out` (every
+    /// entry written).
+    fn mass_matrix_into(&self, a: &Mat4<S>, cfg: &Configuration<S>, out: &mut Mat4<S>) {
+        Self::congruence_of_inertia(a, cfg, out);
+        self.add_rotors(out);
     }
 
     /// Adds the reflected rotor inertia (`Params::rotor_inertia`, zero in the paper's model) to
@@ -211,7 +218,14 @@ impl<S: Scalar> Model<S> {
 
     /// M_f(θ_b), eq. (12).
     pub fn flight_mass_matrix(&self, cfg: &Configuration<S>) -> Mat4<S> {
-        self.mass_matrix(&self.a_flight, cfg)
+        let mut m = [[S::ZERO; 4]; 4];
+        self.flight_mass_matrix_into(cfg, &mut m);
+        m
+    }
+
+    /// [`Self::flight_mass_matrix`] written into `out`.
+    pub fn flight_mass_matrix_into(&self, cfg: &Configuration<S>, out: &mut Mat4<S>) {
+        self.mass_matrix_into(&self.a_flight, cfg, out);
     }
 
     /// M_f and V_f of eq. (10) at (θ, θ̇).

@@ -628,7 +628,8 @@ impl Observer {
             None => Configuration::of_shape(theta_b),
         };
         let x0 = model.center_of_mass(&cfg)[0];
-        let ms = model.stance_mass_matrix(&cfg);
+        let mut ms = [[0.0; 4]; 4];
+        model.stance_mass_matrix_into(&cfg, &mut ms);
         self.theta1 = deflection(model, x0);
         self.momentum = constraint_sigma(&ms[0], omega_b);
         self.mode = ContactMode::HeelDown;
