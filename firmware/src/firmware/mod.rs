@@ -917,10 +917,10 @@ impl Firmware {
         if !held {
             PhaseDynamics::write_mass_of(&self.model, support, &shape, &mut dynamics.mass);
         }
-        *cfg = match support {
-            Support::Stance => shape.with_foot(self.observer.theta1),
-            Support::Flight => shape,
-        };
+        match support {
+            Support::Stance => shape.with_foot_into(self.observer.theta1, cfg),
+            Support::Flight => *cfg = shape,
+        }
         dynamics.set_bias(&self.model, cfg, theta_dot);
     }
 

@@ -53,28 +53,31 @@ impl<S: Scalar> Configuration<S> {
     /// every absolute angle gains θ1, so one `sin_cos` and three rotations replace
     /// `new(&[θ1, θ_b])`'s four calls (equal to it within the sin/cos error).
     pub fn with_foot(&self, theta1: S) -> Self {
+        let mut out = *self;
+        self.with_foot_into(theta1, &mut out);
+        out
+    }
+
+    /// [`Self::with_foot`] written into `out` (the law's: a returned configuration is a
+    /// 48-byte copy on the ATmega128).
+    pub fn with_foot_into(&self, theta1: S, out: &mut Self) {
         let (s1, c1) = theta1.sin_cos();
-        let mut sin_q = [s1, S::ZERO, S::ZERO, S::ZERO];
-        let mut cos_q = [c1, S::ONE, S::ONE, S::ONE];
+        out.theta = self.theta;
+        out.theta[0] = theta1;
+        out.sin_q[0] = s1;
+        out.cos_q[0] = c1;
         // cos θ1 = 1 exactly for a small θ1 (the heel down): the products by it are exact, so
         // skipping them changes no bit (six float multiplies, ~600 cycles on the ATmega128).
         let unit = c1 == S::ONE;
         for i in 1..4 {
             let (s, c) = (self.sin_q[i], self.cos_q[i]);
             if unit {
-                sin_q[i] = s + c * s1;
-                cos_q[i] = c - s * s1;
+                out.sin_q[i] = s + c * s1;
+                out.cos_q[i] = c - s * s1;
             } else {
-                sin_q[i] = s * c1 + c * s1;
-                cos_q[i] = c * c1 - s * s1;
+                out.sin_q[i] = s * c1 + c * s1;
+                out.cos_q[i] = c * c1 - s * s1;
             }
-        }
-        let mut theta = self.theta;
-        theta[0] = theta1;
-        Configuration {
-            theta,
-            sin_q,
-            cos_q,
         }
     }
 
