@@ -179,7 +179,7 @@ pub fn limit_for_contact(
     limits: &ContactLimits,
 ) -> ([f32; 3], f32) {
     let terms = ReactionTerms::new(model, dynamics, cfg, theta_dot);
-    let weight = model.mass * model.params.gravity;
+    let weight = model.weight();
     let f_min = limits.min_normal_fraction * weight;
     let mu = limits.friction;
     let constraints =

@@ -32,7 +32,7 @@ impl<S: Scalar> Model<S> {
             x_cm0: x,
             y_cm0: y,
             k1: S::ONE / m11,
-            k2: self.mass * self.params.gravity * (x * x + y * y).sqrt(),
+            k2: self.weight() * (x * x + y * y).sqrt(),
             k3: x.atan2(y),
         }
     }

@@ -102,6 +102,11 @@ impl<S: Scalar> Model<S> {
     pub fn configuration(&self, theta: &Vec4<S>) -> Configuration<S> {
         Configuration::new(theta)
     }
+
+    /// The weight m g, N.
+    pub fn weight(&self) -> S {
+        self.mass * self.params.gravity
+    }
 }
 
 /// Suffix sums `out_r = Σ_{j ≥ r} v_j`, i.e. `Tᵀ v`.

@@ -838,7 +838,7 @@ impl Observer {
         if heel_down && !mid_from_ends {
             // The first stage's derivative is the same in both passes (the start's terms, θ1
             // and σ); the midpoint's θ_b and θ̇_b are the path's already.
-            let k1 = stance_derivative(model.mass * model.params.gravity, first, theta1, sigma);
+            let k1 = stance_derivative(model.weight(), first, theta1, sigma);
             end = stance_rk4_from(model, [first, &mid, last], h, (theta1, sigma), k1);
             if end.0 > eq {
                 mid = self.stage_of(model, (mid.2, mid.1), mid_rows);
@@ -1322,7 +1322,7 @@ fn heel_rk4(
     theta1: f32,
     p1: f32,
 ) -> (f32, f32) {
-    let mg = model.mass * model.params.gravity;
+    let mg = model.weight();
     let m = model.mass;
     // The path at the three stage points, the midpoint's once for stages 2 and 3 (a Hermite
     // point is ≈ 6 k cycles on the ATmega128).
@@ -1344,7 +1344,7 @@ pub fn static_deflection(model: &Model<f32>, theta_b: &Shape) -> f32 {
 fn deflection(model: &Model<f32>, x0: f32) -> f32 {
     let k4 = model.params.contact.k4;
     let d = if k4 > 0.0 {
-        -model.mass * model.params.gravity * x0 / k4
+        -model.weight() * x0 / k4
     } else {
         0.0
     };
@@ -1514,7 +1514,7 @@ fn stance_rk4(
     theta1: f32,
     sigma: f32,
 ) -> (f32, f32) {
-    let k1 = stance_derivative(model.mass * model.params.gravity, stages[0], theta1, sigma);
+    let k1 = stance_derivative(model.weight(), stages[0], theta1, sigma);
     stance_rk4_from(model, stages, h, (theta1, sigma), k1)
 }
 
@@ -1527,7 +1527,7 @@ fn stance_rk4_from(
     (theta1, sigma): (f32, f32),
     k1: (f32, f32),
 ) -> (f32, f32) {
-    let mg = model.mass * model.params.gravity;
+    let mg = model.weight();
     let f = |stage: usize, th1: f32, sg: f32| stance_derivative(mg, stages[stage], th1, sg);
     rk4_staged_from(k1, f, h, theta1, sigma)
 }
