@@ -103,8 +103,12 @@ pub trait Board {
     /// The board's 100 Hz tick.
     type Ticks: TickSource;
     fn ticks(&self) -> &Self::Ticks;
-    /// Drives the compute-time pin: high for exactly the compute part of a period.
+    /// Drives the compute-time pin: high for exactly the compute part of a period, from the
+    /// decoded feedback to the encoded commands.
     fn timing_pin(&mut self, high: bool);
+    /// Drives the prediction pin: high while the firmware, after the commands are written,
+    /// predicts the motion they give for the next period ([`Firmware::period_sending`]).
+    fn prediction_pin(&mut self, high: bool);
     /// Sends bytes on the telemetry port (blocking until they are queued).
     fn telemetry(&mut self, bytes: &[u8]);
 }
@@ -211,7 +215,10 @@ fn startup_model(tables: fn() -> StartupTables) -> (Params<f32>, Gait<f32>) {
     )
 }
 
-/// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, telemetry.
+/// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, the
+/// prediction for the next period between the prediction pin's edges, telemetry. The commands
+/// go out before the prediction is made: that is 10–29 k cycles less between the READs and the
+/// SYNC_WRITE on the ATmega128 (docs/firmware.md §10, round 17).
 /// Out of line: its readings, output and record then share one frame below the loop's.
 #[inline(never)]
 pub fn period<U, D, C, B>(
@@ -227,11 +234,14 @@ pub fn period<U, D, C, B>(
 {
     let input = read_input(bus, fw, operator);
     board.timing_pin(true);
-    let out = fw.period(&input);
-    let wheel = out.actuator.wheel_commands();
-    board.timing_pin(false);
-    // A failed write latches a bus fault inside the master (torque off from then on).
-    let _ = bus.write_commands(&wheel);
+    let out = fw.period_sending(&input, |actuator| {
+        let wheel = actuator.wheel_commands();
+        board.timing_pin(false);
+        // A failed write latches a bus fault inside the master (torque off from then on).
+        let _ = bus.write_commands(&wheel);
+        board.prediction_pin(true);
+    });
+    board.prediction_pin(false);
     send_telemetry(board, &out.telemetry);
 }
 
@@ -277,6 +287,7 @@ mod tests {
     #[derive(Debug, PartialEq, Eq)]
     enum Event {
         Pin(bool),
+        Prediction(bool),
         Telemetry(usize, Option<u8>),
     }
 
@@ -305,6 +316,9 @@ mod tests {
         fn timing_pin(&mut self, high: bool) {
             self.0.push(Event::Pin(high));
         }
+        fn prediction_pin(&mut self, high: bool) {
+            self.0.push(Event::Prediction(high));
+        }
         fn telemetry(&mut self, bytes: &[u8]) {
             self.0
                 .push(Event::Telemetry(bytes.len(), bytes.first().copied()));
@@ -325,7 +339,7 @@ mod tests {
     }
 
     #[test]
-    fn a_period_brackets_the_compute_part_then_sends_one_record() {
+    fn a_period_brackets_the_compute_part_and_the_prediction_then_sends_one_record() {
         let mut board = Recorder::default();
         let mut fw = Firmware::new(
             FirmwareConfig::default(),
@@ -335,9 +349,17 @@ mod tests {
         let mut operator = JumpOperator::default();
         let mut bus = master();
         period(&mut bus, &mut fw, &mut operator, &mut board);
-        assert_eq!(board.0.len(), 3);
-        assert_eq!(board.0[..2], [Event::Pin(true), Event::Pin(false)]);
-        assert!(matches!(board.0[2], Event::Telemetry(RECORD_LEN, _)));
+        assert_eq!(board.0.len(), 5);
+        assert_eq!(
+            board.0[..4],
+            [
+                Event::Pin(true),
+                Event::Pin(false),
+                Event::Prediction(true),
+                Event::Prediction(false)
+            ]
+        );
+        assert!(matches!(board.0[4], Event::Telemetry(RECORD_LEN, _)));
     }
 
     #[test]

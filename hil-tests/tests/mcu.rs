@@ -518,6 +518,8 @@ struct QemuRun {
     summary: serde_json::Value,
     telemetry: Vec<u8>,
     instructions: Vec<u32>,
+    /// The prediction's instructions after each period's SYNC_WRITE.
+    prediction: Vec<u32>,
     /// The stack's high-water mark over the run, bytes below the initial SP (the board paints
     /// its 8 KB below the SP at start-up and reports the lowest word no longer painted).
     stack_peak: u32,
@@ -583,6 +585,7 @@ fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
         .set_read_timeout(Some(std::time::Duration::from_secs(60)))
         .expect("a timeout");
     let mut instructions = Vec::new();
+    let mut prediction = Vec::new();
     // Every burst line given to serve, kept in `out`/bursts.txt: two runs' lockstep compared.
     let mut bursts: Vec<String> = Vec::new();
     let mut stack_peak = 0u32;
@@ -594,6 +597,11 @@ fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
                 let mut n = [0u8; 4];
                 events.read_exact(&mut n).expect("a compute event");
                 instructions.push(u32::from_le_bytes(n));
+            }
+            0xC1 => {
+                let mut n = [0u8; 4];
+                events.read_exact(&mut n).expect("a prediction event");
+                prediction.push(u32::from_le_bytes(n));
             }
             0x5C => {
                 let mut n = [0u8; 4];
@@ -645,6 +653,7 @@ fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
         summary: summary(&out.join("jump")),
         telemetry: tele_thread.join().expect("the telemetry tap"),
         instructions,
+        prediction,
         stack_peak,
     }
 }
@@ -703,6 +712,28 @@ fn stm32f103_image_jumps_under_qemu_in_lockstep() {
         run.instructions.len()
     );
     print_by_phase("stm32f103", "instructions", &recs, &run.instructions);
+    // After each SYNC_WRITE: the prediction for the next period (one per compute part, the
+    // last one perhaps cut by the end of the run).
+    assert!(
+        run.prediction.len().abs_diff(run.instructions.len()) <= 1,
+        "a prediction per period: {} predictions, {} compute parts",
+        run.prediction.len(),
+        run.instructions.len()
+    );
+    let whole: Vec<u32> = run
+        .instructions
+        .iter()
+        .zip(&run.prediction)
+        .map(|(c, p)| c + p)
+        .collect();
+    let (plo, pmed, phi) = spread(run.prediction.clone());
+    eprintln!("stm32f103: prediction instructions per period min {plo} median {pmed} max {phi}");
+    print_by_phase(
+        "stm32f103 compute + prediction",
+        "instructions",
+        &recs,
+        &whole,
+    );
     // The painted window is 7 KB of the machine's 8 (boards/stm32f103/src/qemu.rs,
     // STACK_WINDOW): a peak of 7 KB means the paint is all gone (or never went on), not a
     // measurement. The STM32F103CB of the OpenCM9.04 has 20 KB of RAM and the image no statics.

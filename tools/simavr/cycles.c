@@ -1,13 +1,14 @@
 /* Counts ATmega128 cycles between the rising and falling edges of the firmware's timing pin
- * (PB5), as one would scope it on the board. Usage: cycles FIRMWARE.elf [PERIODS]
- * Prints one line per measured period ("cycles N"), the stack peak (lowest SP over the run,
- * every instruction stepped) against the static RAM, the peak within the periods' compute
- * parts alone (the pin high: start-up excluded, for images whose start-up differs from the
- * product's) and the depth at which the pin first rose (where the image calls
- * `Firmware::period`), firmware restarts (PC back at 0: a stack overflow), and a summary
- * line. scripts/cycles wraps it. With TELEMETRY=FILE in the environment, the telemetry
- * USART's bytes go to FILE (and not to stdout): two builds that must compute the same are
- * then compared byte for byte (docs/firmware.md §10). */
+ * (PB5), as one would scope it on the board, and of its prediction pin (PB6: the work after
+ * the commands, for the next period). Usage: cycles FIRMWARE.elf [PERIODS]
+ * Prints one line per measured period ("cycles N", then "prediction N"), the stack peak
+ * (lowest SP over the run, every instruction stepped) against the static RAM, the peak within
+ * the periods' compute parts and predictions alone (either pin high: start-up excluded, for
+ * images whose start-up differs from the product's) and the depth at which the timing pin
+ * first rose (where the image calls `Firmware::period_sending`), firmware restarts (PC back
+ * at 0: a stack overflow), and a summary line. scripts/cycles wraps it. With TELEMETRY=FILE
+ * in the environment, the telemetry USART's bytes go to FILE (and not to stdout): two builds
+ * that must compute the same are then compared byte for byte (docs/firmware.md §10). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,6 +24,10 @@ static int high;
 static uint16_t entry_sp;
 static unsigned long count, wanted;
 static avr_cycle_count_t *samples;
+/* The prediction pin's pulses, one per period after its compute part. */
+static avr_cycle_count_t prediction_rise, *predictions;
+static int prediction_high;
+static unsigned long prediction_count;
 
 static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     avr_t *avr = param;
@@ -36,6 +41,19 @@ static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
         high = 0;
         if (count < wanted)
             samples[count++] = avr->cycle - rise;
+    }
+}
+
+static void on_prediction_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
+    avr_t *avr = param;
+    (void)irq;
+    if (value && !prediction_high) {
+        prediction_rise = avr->cycle;
+        prediction_high = 1;
+    } else if (!value && prediction_high) {
+        prediction_high = 0;
+        if (prediction_count < wanted)
+            predictions[prediction_count++] = avr->cycle - prediction_rise;
     }
 }
 
@@ -56,6 +74,7 @@ int main(int argc, char **argv) {
     }
     wanted = argc > 2 ? strtoul(argv[2], NULL, 10) : 100;
     samples = calloc(wanted ? wanted : 1, sizeof *samples);
+    predictions = calloc(wanted ? wanted : 1, sizeof *predictions);
     elf_firmware_t fw;
     avr_t *avr = load_atmega128(argv[1], &fw);
     const char *telemetry_path = getenv("TELEMETRY");
@@ -72,15 +91,17 @@ int main(int argc, char **argv) {
     }
     int pin = getenv("TIMING_PIN") ? atoi(getenv("TIMING_PIN")) : 5;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), pin), on_pin, avr);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 6), on_prediction_pin,
+                            avr);
     avr_cycle_count_t limit = ATMEGA128_HZ * 600; /* ten emulated minutes at most */
     struct stack_track st = {0};
     st.min_sp = 0xFFFF;
     unsigned long restarts = 0;
     uint16_t period_min_sp = 0xFFFF;
-    while (count < wanted && avr->cycle < limit) {
+    while ((count < wanted || prediction_count < count) && avr->cycle < limit) {
         int state = stack_step(avr, &st);
         uint16_t sp = stack_pointer(avr);
-        if (high && !st.sp_split && sp < period_min_sp)
+        if ((high || prediction_high) && !st.sp_split && sp < period_min_sp)
             period_min_sp = sp;
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "firmware stopped (state %d) after %lu periods\n", state, count);
@@ -92,8 +113,11 @@ int main(int argc, char **argv) {
                     (unsigned long long)avr->cycle);
         }
     }
-    for (unsigned long i = 0; i < count; i++)
+    for (unsigned long i = 0; i < count; i++) {
         printf("cycles %llu\n", (unsigned long long)samples[i]);
+        if (i < prediction_count)
+            printf("prediction %llu\n", (unsigned long long)predictions[i]);
+    }
     if (!count)
         return 1;
     qsort(samples, count, sizeof *samples, cmp);

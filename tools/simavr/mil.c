@@ -2,8 +2,8 @@
  * bus) is bridged to `brail serve --pty --lockstep`, in lockstep with emulated time
  * (docs/firmware.md, MCU-in-the-loop).
  *
- *   mil [--telemetry FILE] [--cycles FILE] [--max-seconds S] [--profile FIRST:LAST:FILE]
- *       FIRMWARE.elf SERVE-COMMAND
+ *   mil [--telemetry FILE] [--cycles FILE] [--predictions FILE] [--max-seconds S]
+ *       [--profile FIRST:LAST:FILE] FIRMWARE.elf SERVE-COMMAND
  *
  * SERVE-COMMAND (run with sh -c) must start `brail serve --pty --lockstep`: its first line
  * on standard output is the pty path. Each time the firmware drops the RS-485 driver enable
@@ -15,12 +15,14 @@
  *
  * Also: USART1 (telemetry) to FILE, and the cycles between the edges of the timing pin PB5
  * (the compute part of each period) one per line to the cycles FILE, with a summary line
- * "compute cycles: periods N min A median B max C" on standard output, and how many replies
+ * "compute cycles: periods N min A median B max C" on standard output; the same for the
+ * prediction pin PB6 (the prediction for the next period, after the SYNC_WRITE) to the
+ * predictions FILE and "prediction cycles: ..."; how many replies
  * would have overrun the chip's receiver ("bus receive: ..."), the stack peak and the depth
  * at which the pin first rose ("period entry N bytes below RAMEND": where the image calls
  * `Firmware::period`), and the bus timeline ("bus timing: ..."): from each reply's last
  * byte to the next READ's first, and a period's READs from the first request to the last
- * reply. With --profile, the compute parts of periods FIRST..LAST (0-based)
+ * reply. With --profile, the compute parts and predictions of periods FIRST..LAST (0-based)
  * as profile.c's call paths, to FILE (tools/simavr/profile.py): the product loop's periods
  * at the chip's own pace, which the synthetic image does not reach; with MIL_PROFILE_BUS set
  * in the environment, the parts outside them (the bus transactions, the telemetry); with
@@ -260,6 +262,10 @@ static void on_telemetry(struct avr_irq_t *irq, uint32_t value, void *param) {
 static avr_cycle_count_t rise, *samples;
 static size_t count, capacity;
 static int high;
+/* The prediction pin's pulses, and the periods begun (timing-pin rises). */
+static avr_cycle_count_t prediction_rise, *predictions;
+static size_t prediction_count, prediction_capacity, begun;
+static int prediction_high;
 /* SP at the timing pin's first rise: the depth from which the image calls `Firmware::period`. */
 static uint16_t entry_sp;
 static void on_timing_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -267,6 +273,7 @@ static void on_timing_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     if (value && !high) {
         rise = avr->cycle;
         high = 1;
+        begun++;
         if (!entry_sp)
             entry_sp = stack_pointer(avr);
     } else if (!value && high) {
@@ -278,6 +285,23 @@ static void on_timing_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
                 die("out of memory");
         }
         samples[count++] = avr->cycle - rise;
+    }
+}
+
+static void on_prediction_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq, (void)param;
+    if (value && !prediction_high) {
+        prediction_rise = avr->cycle;
+        prediction_high = 1;
+    } else if (!value && prediction_high) {
+        prediction_high = 0;
+        if (prediction_count == prediction_capacity) {
+            prediction_capacity = prediction_capacity ? 2 * prediction_capacity : 1024;
+            predictions = realloc(predictions, prediction_capacity * sizeof *predictions);
+            if (!predictions)
+                die("out of memory");
+        }
+        predictions[prediction_count++] = avr->cycle - prediction_rise;
     }
 }
 
@@ -321,7 +345,8 @@ static pid_t start_serve(const char *command) {
 }
 
 int main(int argc, char **argv) {
-    const char *telemetry_path = NULL, *cycles_path = NULL, *profile_path = NULL;
+    const char *telemetry_path = NULL, *cycles_path = NULL, *profile_path = NULL,
+               *predictions_path = NULL;
     unsigned long profile_first = 0, profile_last = 0;
     double max_seconds = 60;
     int i = 1;
@@ -330,6 +355,8 @@ int main(int argc, char **argv) {
             telemetry_path = argv[i + 1];
         else if (!strcmp(argv[i], "--cycles"))
             cycles_path = argv[i + 1];
+        else if (!strcmp(argv[i], "--predictions"))
+            predictions_path = argv[i + 1];
         else if (!strcmp(argv[i], "--max-seconds"))
             max_seconds = atof(argv[i + 1]);
         else if (!strcmp(argv[i], "--profile")) {
@@ -346,14 +373,15 @@ int main(int argc, char **argv) {
             break;
     }
     if (argc - i != 2) {
-        fprintf(stderr, "usage: %s [--telemetry FILE] [--cycles FILE] [--max-seconds S] "
-                        "[--profile FIRST:LAST:FILE] FIRMWARE.elf SERVE-COMMAND\n", argv[0]);
+        fprintf(stderr, "usage: %s [--telemetry FILE] [--cycles FILE] [--predictions FILE] "
+                        "[--max-seconds S] [--profile FIRST:LAST:FILE] FIRMWARE.elf "
+                        "SERVE-COMMAND\n", argv[0]);
         return 2;
     }
     signal(SIGPIPE, SIG_IGN);
     trace = getenv("MIL_TRACE") != NULL;
-    /* MIL_PROFILE_BUS: profile the rest of the periods instead (the pin low: the SYNC_WRITE
-     * and telemetry of period N-1, the wait for the tick, the READs of period N). */
+    /* MIL_PROFILE_BUS: profile the rest of the periods instead (both pins low: the
+     * SYNC_WRITE and telemetry of period N-1, the wait for the tick, the READs of period N). */
     int profile_bus = getenv("MIL_PROFILE_BUS") != NULL;
     /* MIL_PROFILE_GAP: only from each reply's last byte to the next DE rise (within those). */
     int profile_gap = getenv("MIL_PROFILE_GAP") != NULL;
@@ -379,6 +407,8 @@ int main(int argc, char **argv) {
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('E'), 2), on_de, NULL);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 5), on_timing_pin,
                             NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 6),
+                            on_prediction_pin, NULL);
 
     avr_cycle_count_t limit = (avr_cycle_count_t)(max_seconds * F_CPU);
     int state = cpu_Running;
@@ -386,9 +416,12 @@ int main(int argc, char **argv) {
     st.min_sp = 0xFFFF;
     struct call_profile profile = {0};
     while (!done && avr->cycle < limit) {
-        /* `count` is the number of compute parts ended: the one under way while `high`. */
-        int profiled = profile_path && high != profile_bus && count >= profile_first &&
-                       count <= profile_last && (!profile_gap || in_gap);
+        /* Period `begun - 1` is under way (before the first, none: wraps past LAST). With
+         * MIL_PROFILE_BUS, its time before the next timing-pin rise but outside both pins. */
+        size_t period = begun - 1;
+        int computing = high || prediction_high;
+        int profiled = profile_path && computing != profile_bus && period >= profile_first &&
+                       period <= profile_last && (!profile_gap || in_gap);
         uint32_t pc = avr->pc;
         int depth = st.depth;
         avr_cycle_count_t before = avr->cycle;
@@ -435,11 +468,26 @@ int main(int argc, char **argv) {
             fprintf(f, "%llu\n", (unsigned long long)samples[k]);
         fclose(f);
     }
+    if (predictions_path) {
+        FILE *f = fopen(predictions_path, "w");
+        if (!f)
+            die("opening the predictions file");
+        for (size_t k = 0; k < prediction_count; k++)
+            fprintf(f, "%llu\n", (unsigned long long)predictions[k]);
+        fclose(f);
+    }
     if (count) {
         qsort(samples, count, sizeof *samples, cmp);
         printf("compute cycles: periods %zu min %llu median %llu max %llu\n", count,
                (unsigned long long)samples[0], (unsigned long long)samples[count / 2],
                (unsigned long long)samples[count - 1]);
+    }
+    if (prediction_count) {
+        qsort(predictions, prediction_count, sizeof *predictions, cmp);
+        printf("prediction cycles: periods %zu min %llu median %llu max %llu\n",
+               prediction_count, (unsigned long long)predictions[0],
+               (unsigned long long)predictions[prediction_count / 2],
+               (unsigned long long)predictions[prediction_count - 1]);
     }
     if (!done) {
         fprintf(stderr, "mil: the jump did not end (%s)\n",

@@ -1,4 +1,5 @@
-/* Cycle profile of the compute part (timing pin high) of an ATmega128 image under simavr.
+/* Cycle profile of the compute part (timing pin PB5 high) and of the prediction after it
+ * (prediction pin PB6 high) of an ATmega128 image under simavr.
  * Usage: profile FIRMWARE.elf FIRST LAST > stacks.txt
  * Profiles the periods FIRST..LAST (0-based count of timing-pin pulses) and prints one
  * "pc;pc;...;pc cycles" line per distinct call path: the byte addresses of the call sites
@@ -17,18 +18,22 @@
 
 #define MAX_DEPTH STACK_PATH_MAX
 
-static int high;
-static unsigned long pulses;
+/* Either pin high; the periods begun (timing-pin rises): period `begun - 1` is under way. */
+static int high, prediction_high;
+static unsigned long begun;
 
 static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     (void)param;
     if (value && !high)
-        high = 1;
-    else if (!value && high) {
-        high = 0;
-        pulses++;
-    }
+        begun++;
+    high = value != 0;
+}
+
+static void on_prediction_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
+    (void)irq;
+    (void)param;
+    prediction_high = value != 0;
 }
 
 int main(int argc, char **argv) {
@@ -41,6 +46,8 @@ int main(int argc, char **argv) {
     avr_t *avr = load_atmega128(argv[1], &fw);
     avr->log = 0;
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 5), on_pin, avr);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 6), on_prediction_pin,
+                            avr);
     struct call_profile profile = {0};
     /* The shadow call stack and the prologue-split rule are atmega128.h's (stack_step); the
      * deepest point here is the profiled periods' own. */
@@ -52,20 +59,22 @@ int main(int argc, char **argv) {
     uint32_t deepest[MAX_DEPTH + 1];
     uint16_t deepest_sp[MAX_DEPTH + 1];
     int deepest_n = 0;
-    while (pulses <= last) {
+    /* Until the period after LAST begins: LAST's prediction is done. */
+    while (begun <= last + 1) {
         uint32_t pc = avr->pc;
         /* The frames open before this instruction: a CALL's cycles are its caller's. A push
          * writes sites[depth] and a pop only lowers depth, so sites[0..depth) stay valid. */
         int depth = st.depth;
         avr_cycle_count_t before = avr->cycle;
-        int was_high = high;
+        int was_high = high || prediction_high;
+        unsigned long period = begun - 1; /* wraps before the first: not profiled */
         int state = stack_step(avr, &st);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "firmware stopped (state %d)\n", state);
             break;
         }
         /* STARTUP=1: also the code before the first period (Firmware::new's stack). */
-        if ((was_high || (startup && pulses == 0)) && pulses >= first) {
+        if ((was_high && period >= first && period <= last) || (startup && begun == 0)) {
             profile_sample(&profile, st.sites, depth, pc, avr->cycle - before);
             memcpy(pcs, st.sites, depth * sizeof *pcs);
             pcs[depth] = pc;

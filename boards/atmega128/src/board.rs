@@ -9,6 +9,7 @@
 //! | RS-485 receive enable | PE3 (high = listen) | same, `DIR_RXD` |
 //! | telemetry | PD2 (RXD1) / PD3 (TXD1) | USART1, the CM-5's PC serial port |
 //! | compute-time pin | PB5 | our choice: a free pin to scope; check your board |
+//! | prediction pin (after the SYNC_WRITE) | PB6 | the same |
 //!
 //! The CM-2 schematic is not available to us; the CM-5 and CM-510 share this USART0/PORTE
 //! layout, and it is kept in this one table.
@@ -60,6 +61,7 @@ const TXEN: u8 = 1 << 3;
 const UCSZ_8BIT: u8 = 0b0000_0110;
 
 const TIMING_BIT: u8 = 1 << 5;
+const PREDICTION_BIT: u8 = 1 << 6;
 const TX_ENABLE: u8 = 1 << 2;
 const RX_ENABLE: u8 = 1 << 3;
 
@@ -94,7 +96,7 @@ const fn ubrr_double_speed(baud: u32) -> u16 {
 }
 
 pub fn init() {
-    write(DDRB, read(DDRB) | TIMING_BIT);
+    write(DDRB, read(DDRB) | TIMING_BIT | PREDICTION_BIT);
     write(DDRE, read(DDRE) | TX_ENABLE | RX_ENABLE);
     listen();
     // The baud registers as constants: computed at run time they linked a 1.1 KB u32 divide.
@@ -126,15 +128,19 @@ pub fn init() {
 /// Drives the compute-time pin.
 #[inline(always)]
 pub fn timing_pin(high: bool) {
+    port_b_bit(TIMING_BIT, high);
+}
+
+/// Drives the prediction pin.
+#[inline(always)]
+pub fn prediction_pin(high: bool) {
+    port_b_bit(PREDICTION_BIT, high);
+}
+
+#[inline(always)]
+fn port_b_bit(bit: u8, high: bool) {
     let v = read(PORTB);
-    write(
-        PORTB,
-        if high {
-            v | TIMING_BIT
-        } else {
-            v & !TIMING_BIT
-        },
-    );
+    write(PORTB, if high { v | bit } else { v & !bit });
 }
 
 /// RS-485 transceiver to transmit (PE2 high, PE3 low).
@@ -482,7 +488,7 @@ pub fn halt() -> ! {
 }
 
 /// The product loop's board hooks (`brail_firmware::app::Board`): the Timer1 tick, the PB5
-/// timing pin and USART1 telemetry, queued for its interrupt.
+/// timing pin, the PB6 prediction pin and USART1 telemetry, queued for its interrupt.
 #[cfg(not(feature = "synthetic"))]
 pub struct Hooks<'a> {
     pub clock: &'a TickClock,
@@ -496,6 +502,9 @@ impl brail_firmware::app::Board for Hooks<'_> {
     }
     fn timing_pin(&mut self, high: bool) {
         timing_pin(high);
+    }
+    fn prediction_pin(&mut self, high: bool) {
+        prediction_pin(high);
     }
     fn telemetry(&mut self, bytes: &[u8]) {
         telemetry_queue(bytes);

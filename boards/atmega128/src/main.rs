@@ -92,8 +92,12 @@ pub extern "C" fn main() -> ! {
         // A whole jump's readings without the bus (`brail_firmware::synthetic`).
         let input = synthetic::input(&fw, k);
         board::timing_pin(true);
-        let out = fw.period(&input);
-        board::timing_pin(false);
+        // No bus: the compute part ends where the product's SYNC_WRITE would begin.
+        let out = fw.period_sending(&input, |_| {
+            board::timing_pin(false);
+            board::prediction_pin(true);
+        });
+        board::prediction_pin(false);
         // The whole record, as the product sends it, and its fields' f32 bits: compared byte
         // for byte with the host build's (hil-tests/tests/avr_synthetic.rs) and between two
         // builds that must compute the same (tools/simavr/cycles.c, TELEMETRY=FILE).

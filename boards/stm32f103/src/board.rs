@@ -8,6 +8,7 @@
 //! | direction | PB5, high = transmit | PB4 high = transmit, PB5 high = receive | OpenCM9.04 `drv_dxl.c` (`drv_dxl_tx_enable`, channel 0), `variant.cpp` pin 28 "DXL DIR"; CM-530 `PIN_ENABLE_TXD` / `PIN_ENABLE_RXD` |
 //! | telemetry TX / RX | PA2 / PA3 = USART2, the 4-pin communication port | PB10 / PB11 = USART3, the PC link | ROBOTIS eManual OpenCM9.04 ("4-pin communication port uses Serial2(USART2)"); CM-530 embedded-C `USART_PC` = USART3 on PB10/PB11 |
 //! | compute-time pin | PB12 (header pin 18) | PB12 | our choice: a free pin to scope; not checked against the CM-530 schematic |
+//! | prediction pin (after the SYNC_WRITE) | PB13 (header pin 19) | PB13 | the same |
 //! | debug | SWD (PA13 / PA14) kept, JTAG off | same | AFIO_MAPR SWJ_CFG = 010 frees PB4 (NJTRST) for the CM-530's TX enable |
 //!
 //! The ROBOTIS schematics themselves were not available here; the table comes from ROBOTIS's
@@ -47,6 +48,7 @@ const PB: *const pac::gpioa::RegisterBlock = pac::GPIOB::PTR;
 
 const BUS_TX: Pin = pin(PB, 6);
 const TIMING: Pin = pin(PB, 12);
+const PREDICTION: Pin = pin(PB, 13);
 #[cfg(not(feature = "cm530"))]
 const DIR: Pin = pin(PB, 5);
 #[cfg(feature = "cm530")]
@@ -200,9 +202,11 @@ fn pins() {
     });
     listen();
     set(TIMING, false);
+    set(PREDICTION, false);
     configure(BUS_TX, ALTERNATE_PUSH_PULL);
     configure(TELEMETRY_TX, ALTERNATE_PUSH_PULL);
     configure(TIMING, OUTPUT_PUSH_PULL);
+    configure(PREDICTION, OUTPUT_PUSH_PULL);
     #[cfg(not(feature = "cm530"))]
     configure(DIR, OUTPUT_PUSH_PULL);
     #[cfg(feature = "cm530")]
@@ -260,6 +264,12 @@ fn timer() {
 #[inline(always)]
 pub fn timing_pin(high: bool) {
     set(TIMING, high);
+}
+
+/// Drives the prediction pin.
+#[inline(always)]
+pub fn prediction_pin(high: bool) {
+    set(PREDICTION, high);
 }
 
 /// Transceiver to transmit.
@@ -480,6 +490,10 @@ impl brail_firmware::app::Board for Hooks<'_> {
 
     fn timing_pin(&mut self, high: bool) {
         timing_pin(high);
+    }
+
+    fn prediction_pin(&mut self, high: bool) {
+        prediction_pin(high);
     }
 
     fn telemetry(&mut self, bytes: &[u8]) {

@@ -11,6 +11,7 @@
 //! | TIM2 update flag, 100 Hz | SysTick on the core clock, calibrated in instructions | TIM2 is not modelled |
 //! | direction pin PB5 | a line to the MCU-in-the-loop bridge on USART3 | no GPIO, and QEMU's USART has no wire time |
 //! | timing pin PB12 | the compute part's instructions, reported on USART3 | no GPIO |
+//! | prediction pin PB13 | the prediction's instructions, reported on USART3 | no GPIO |
 //!
 //! The USARTs are the product's own code (`board::usart_init`, `write_byte`, `receive`,
 //! TXE/TC/RXNE): QEMU connects USART1 (the servo bus, `brail serve`'s pty), USART2 (telemetry)
@@ -34,6 +35,8 @@ const EVENTS: *const pac::usart1::RegisterBlock = pac::USART3::PTR;
 pub const EVENT_BURST: u8 = 0xDE;
 /// Event: the compute part of a period took `n: u32` instructions (little-endian).
 pub const EVENT_COMPUTE: u8 = 0xC0;
+/// Event: the prediction after the period's SYNC_WRITE took `n: u32` instructions.
+pub const EVENT_PREDICTION: u8 = 0xC1;
 /// Event: the stack's high-water mark so far, `n: u32` bytes below the initial SP
 /// (little-endian); [`STACK_WINDOW`] means at least that (the paint is all gone).
 pub const EVENT_STACK: u8 = 0x5C;
@@ -336,12 +339,25 @@ impl embedded_hal::digital::OutputPin for DirectionPin<'_> {
 }
 
 /// The product loop's board hooks here: the SysTick tick, the product's telemetry USART, and
-/// in place of the timing pin the compute part's instructions and the stack's high-water
-/// mark, reported on USART3.
+/// in place of the timing and prediction pins the instructions between their edges and the
+/// stack's high-water mark, reported on USART3.
 pub struct Hooks<'a> {
     pub clock: &'a TickClock,
-    /// SysTick count when the compute part began.
+    /// SysTick count when the compute part or the prediction began.
     pub start: u32,
+}
+
+impl Hooks<'_> {
+    /// A pin's edge: a rise starts the count, a fall reports it as `kind`.
+    fn edge(&mut self, high: bool, kind: u8) {
+        let now = self.clock.now_ticks();
+        if high {
+            self.start = now;
+        } else {
+            event(kind, self.clock.instructions(now.wrapping_sub(self.start)));
+            event(EVENT_STACK, stack_peak());
+        }
+    }
 }
 
 impl brail_firmware::app::Board for Hooks<'_> {
@@ -351,16 +367,11 @@ impl brail_firmware::app::Board for Hooks<'_> {
     }
 
     fn timing_pin(&mut self, high: bool) {
-        let now = self.clock.now_ticks();
-        if high {
-            self.start = now;
-        } else {
-            event(
-                EVENT_COMPUTE,
-                self.clock.instructions(now.wrapping_sub(self.start)),
-            );
-            event(EVENT_STACK, stack_peak());
-        }
+        self.edge(high, EVENT_COMPUTE);
+    }
+
+    fn prediction_pin(&mut self, high: bool) {
+        self.edge(high, EVENT_PREDICTION);
     }
 
     fn telemetry(&mut self, bytes: &[u8]) {

@@ -116,15 +116,30 @@ struct Sensed {
 struct LawResult {
     requested: [f32; JOINT_COUNT],
     commanded: [f32; JOINT_COUNT],
-    accel: [f32; JOINT_COUNT],
-    accel_start: [f32; JOINT_COUNT],
     support: Support,
     heel_held: bool,
-    heel_load: f32,
     saturated: bool,
     /// α of the contact limit (1 = the law's command unchanged).
     contact_alpha: f32,
     finite: bool,
+}
+
+/// What the prediction of the period's motion ([`Firmware::predict`]) takes from the law,
+/// kept while the commands go out.
+struct Motion {
+    dynamics: PhaseDynamics<f32>,
+    /// The law's shape acceleration (after the contact limit) and the heel torque with it.
+    a_b: [f32; JOINT_COUNT],
+    tau1: f32,
+    heel_held: bool,
+}
+
+/// The shape accelerations predicted over a period and at its start, and the heel load over
+/// it ([`Last`]'s fields).
+struct Predicted {
+    accel: [f32; JOINT_COUNT],
+    accel_start: [f32; JOINT_COUNT],
+    heel_load: f32,
 }
 
 /// The first-order lag's factors over a nominal period, kept while the time constant and the
@@ -377,10 +392,24 @@ impl Firmware {
     /// (`period` as one frame was 373 bytes; docs/firmware.md §10, round 11).
     #[inline(never)]
     pub fn period(&mut self, input: &PeriodInput) -> PeriodOutput {
+        self.period_sending(input, |_| {})
+    }
+
+    /// [`Self::period`], handing the commands to `send` as soon as they are made: the
+    /// prediction of the motion they give, which only the next period uses, is made after
+    /// `send` returns. A loop that writes the commands in `send` puts them on the bus that
+    /// much earlier (the prediction is 10–29 k cycles of an ATmega128 period; docs/firmware.md
+    /// §10, round 17). The output is the same as [`Self::period`]'s.
+    #[inline(never)]
+    pub fn period_sending(
+        &mut self,
+        input: &PeriodInput,
+        send: impl FnOnce(&ActuatorCommand),
+    ) -> PeriodOutput {
         self.refresh_lag();
         let mut sensed = self.sense(input);
         self.observe(&mut sensed);
-        self.act(input, &sensed)
+        self.act(input, &sensed, send)
     }
 
     /// Steps 1 and 2: the interval since the previous period, the registers as θ_b and
@@ -543,10 +572,15 @@ impl Firmware {
         }
     }
 
-    /// Steps 4 to 7: the supervisor, law (20) and the torque limit, the wheel commands and
-    /// the telemetry record.
+    /// Steps 4 to 7: the supervisor, law (20) and the torque limit, the wheel commands (to
+    /// `send`), the prediction of the motion they give and the telemetry record.
     #[inline(never)]
-    fn act(&mut self, input: &PeriodInput, sensed: &Sensed) -> PeriodOutput {
+    fn act(
+        &mut self,
+        input: &PeriodInput,
+        sensed: &Sensed,
+        send: impl FnOnce(&ActuatorCommand),
+    ) -> PeriodOutput {
         let period = self.config.period;
         let Sensed {
             dt,
@@ -617,17 +651,30 @@ impl Firmware {
         // 5. Law (20) and the torque limit.
         let phase = self.supervisor.phase;
         let limits = self.joint_limits(self.sensing.supply());
+        let mut motion = Motion {
+            dynamics: PhaseDynamics {
+                support: Support::Stance,
+                mass: [[0.0; 4]; 4],
+                bias: [0.0; 4],
+            },
+            a_b: [0.0; JOINT_COUNT],
+            tau1: 0.0,
+            heel_held: true,
+        };
         let law = if phase.torque_on() {
-            self.law(phase, input.time_us, theta_b, omega_b, &limits)
+            self.law(
+                phase,
+                input.time_us,
+                (theta_b, omega_b),
+                &limits,
+                &mut motion,
+            )
         } else {
             LawResult {
                 requested: [0.0; JOINT_COUNT],
                 commanded: [0.0; JOINT_COUNT],
-                accel: [0.0; JOINT_COUNT],
-                accel_start: [0.0; JOINT_COUNT],
                 support: Support::Stance,
                 heel_held: true,
-                heel_load: 0.0,
                 saturated: false,
                 contact_alpha: 1.0,
                 finite: true,
@@ -657,7 +704,6 @@ impl Firmware {
         } else {
             ([0.0; JOINT_COUNT], [0u16; SERVO_COUNT])
         };
-        self.update_actuator_estimate(&commanded, dt);
         let actuator = ActuatorCommand {
             ids: servo_ids(&self.config.calibration),
             moving_speed,
@@ -667,6 +713,20 @@ impl Firmware {
                 TorqueRequest::Disable
             },
         };
+        send(&actuator);
+
+        // The motion the commands give, for the next period (from the servos' torque at this
+        // period's start: before the lag's update).
+        let predicted = if torque_on {
+            self.predict(&motion, &law)
+        } else {
+            Predicted {
+                accel: [0.0; JOINT_COUNT],
+                accel_start: [0.0; JOINT_COUNT],
+                heel_load: 0.0,
+            }
+        };
+        self.update_actuator_estimate(&commanded, dt);
 
         // 7. Telemetry.
         let mut low_volts = f32::INFINITY;
@@ -707,19 +767,11 @@ impl Firmware {
             time_us: input.time_us,
             theta_b: *theta_b,
             omega_b: *omega_b,
-            accel: if torque_on {
-                law.accel
-            } else {
-                [0.0; JOINT_COUNT]
-            },
-            accel_start: if torque_on {
-                law.accel_start
-            } else {
-                [0.0; JOINT_COUNT]
-            },
+            accel: predicted.accel,
+            accel_start: predicted.accel_start,
             support: law.support,
             heel_held: law.heel_held,
-            heel_load: if torque_on { law.heel_load } else { 0.0 },
+            heel_load: predicted.heel_load,
             torque_on,
         });
         PeriodOutput {
@@ -906,11 +958,11 @@ impl Firmware {
         support: Support,
         theta_b: &[f32; JOINT_COUNT],
         theta_dot: &[f32; 4],
-        at: &mut (Configuration<f32>, PhaseDynamics<f32>),
+        cfg: &mut Configuration<f32>,
+        dynamics: &mut PhaseDynamics<f32>,
     ) {
         let shape = self.observer.shape_configuration(theta_b);
         // Filled in place (each matrix passed by value is a 64-byte copy on the ATmega128).
-        let (cfg, dynamics) = at;
         dynamics.support = support;
         let held =
             support == Support::Stance && self.observer.held_mass(theta_b, &mut dynamics.mass);
@@ -924,38 +976,33 @@ impl Firmware {
         dynamics.set_bias(&self.model, cfg, theta_dot);
     }
 
+    /// Law (20) at the period's state and the torque limit: the commands, and in `motion`
+    /// what [`Self::predict`] takes from the law.
     #[inline(never)]
     fn law(
         &self,
         phase: Phase,
         now_us: u32,
-        theta_b: &[f32; JOINT_COUNT],
-        omega_b: &[f32; JOINT_COUNT],
+        (theta_b, omega_b): (&[f32; JOINT_COUNT], &[f32; JOINT_COUNT]),
         limits: &[f32; JOINT_COUNT],
+        motion: &mut Motion,
     ) -> LawResult {
         let (reference, gains, support) = self.reference(phase, now_us);
         let theta_dot = [self.observer.theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
-        let mut at = (
-            Configuration {
-                theta: [0.0; 4],
-                sin_q: [0.0; 4],
-                cos_q: [0.0; 4],
-            },
-            PhaseDynamics {
-                support,
-                mass: [[0.0; 4]; 4],
-                bias: [0.0; 4],
-            },
-        );
-        self.law_dynamics(support, theta_b, &theta_dot, &mut at);
-        let (cfg, dynamics) = (&at.0, &at.1);
+        let mut cfg = Configuration {
+            theta: [0.0; 4],
+            sin_q: [0.0; 4],
+            cos_q: [0.0; 4],
+        };
+        let dynamics = &mut motion.dynamics;
+        self.law_dynamics(support, theta_b, &theta_dot, &mut cfg, dynamics);
         let a_b = control::shape_acceleration(&cfg.theta, &theta_dot, &reference, &gains);
         let heel_held = support == Support::Stance && self.observer.mode == ContactMode::HeelDown;
         let (a_b, contact_alpha) = match (&self.config.contact_limits, support) {
             (Some(limits), Support::Stance) => control::limit_for_contact(
                 &self.model,
                 dynamics,
-                cfg,
+                &cfg,
                 &theta_dot,
                 &a_b,
                 heel_held,
@@ -983,13 +1030,36 @@ impl Firmware {
             }
             c
         });
-        // The motion the command will give over the period (through the servos' lag) and the
-        // one their present torque gives now: from the law's own a_b by one solve when the
-        // command is the law's.
-        let blended = (!saturated && finite)
+        motion.a_b = a_b;
+        motion.tau1 = tau1;
+        motion.heel_held = heel_held;
+        LawResult {
+            requested,
+            commanded,
+            support,
+            heel_held,
+            contact_alpha,
+            saturated,
+            finite,
+        }
+    }
+
+    /// The motion the law's command gives over the period (through the servos' lag) and the
+    /// one their present torque gives now: from the law's own a_b by one solve when the
+    /// command is the law's. Nothing in this period's commands depends on it.
+    #[inline(never)]
+    fn predict(&self, motion: &Motion, law: &LawResult) -> Predicted {
+        let Motion {
+            ref dynamics,
+            a_b,
+            tau1,
+            heel_held,
+        } = *motion;
+        let commanded = &law.commanded;
+        let blended = (!law.saturated && law.finite)
             .then(|| {
                 dynamics.blend_accelerations(
-                    (&a_b, &commanded, tau1),
+                    (&a_b, commanded, tau1),
                     &self.actuator_torque,
                     self.lag.mean,
                     heel_held,
@@ -997,7 +1067,7 @@ impl Firmware {
             })
             .flatten();
         let [for_command, at_start] = blended.unwrap_or_else(|| {
-            let applied = self.mean_applied_torque(&commanded);
+            let applied = self.mean_applied_torque(commanded);
             dynamics.shape_accelerations([&applied, &self.actuator_torque], heel_held, 0.0)
         });
         let (accel, heel_load) = for_command
@@ -1007,17 +1077,10 @@ impl Firmware {
             .map(|(a, _)| a)
             .filter(|a| a.iter().all(|v| v.is_finite()))
             .unwrap_or(accel);
-        LawResult {
-            requested,
-            commanded,
+        Predicted {
             accel,
             accel_start,
-            support,
-            heel_held,
             heel_load: if heel_held { heel_load } else { 0.0 },
-            contact_alpha,
-            saturated,
-            finite,
         }
     }
 }

@@ -422,3 +422,27 @@ fn the_lag_step_near_the_period_is_the_exponential() {
     }
     assert_eq!(ActuatorLag::new(0.0, period).step_over(0.0123), 1.0);
 }
+
+#[test]
+fn period_sending_hands_over_the_periods_commands_once_before_the_prediction() {
+    // The synthetic jump (stand-up, Ready, takeoff, flight, touchdown, standing): every
+    // period's commands reach `send` once, as the output has them, and the firmware that
+    // sends them goes on exactly as the one that does not.
+    let mut fw = crate::app::product_firmware();
+    let mut plain = fw.clone();
+    let mut phases = std::vec::Vec::new();
+    for k in 1..=700u16 {
+        let input = crate::synthetic::input(&fw, k);
+        let mut sent = std::vec::Vec::new();
+        let out = fw.period_sending(&input, |a| sent.push(*a));
+        assert_eq!(sent, [out.actuator], "period {k}");
+        assert_eq!(plain.period(&input), out, "period {k}");
+        if phases.last() != Some(&fw.phase()) {
+            phases.push(fw.phase());
+        }
+    }
+    assert!(
+        phases.contains(&Phase::Flight) && phases.contains(&Phase::Standing),
+        "the jump ran: {phases:?}"
+    );
+}
