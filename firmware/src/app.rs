@@ -217,7 +217,7 @@ fn startup_model(tables: fn() -> StartupTables) -> (Params<f32>, Gait<f32>) {
 
 /// One period: READs, the compute part between the timing-pin edges, SYNC_WRITE, the
 /// prediction for the next period between the prediction pin's edges, telemetry. The commands
-/// go out before the prediction is made: that is 10–29 k cycles less between the READs and the
+/// go out before the prediction is made: that is 15–35 k cycles less between the READs and the
 /// SYNC_WRITE on the ATmega128 (docs/firmware.md §10, round 17).
 /// Out of line: its readings, output and record then share one frame below the loop's.
 #[inline(never)]

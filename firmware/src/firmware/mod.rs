@@ -398,8 +398,9 @@ impl Firmware {
     /// [`Self::period`], handing the commands to `send` as soon as they are made: the
     /// prediction of the motion they give, which only the next period uses, is made after
     /// `send` returns. A loop that writes the commands in `send` puts them on the bus that
-    /// much earlier (the prediction is 10–29 k cycles of an ATmega128 period; docs/firmware.md
-    /// §10, round 17). The output is the same as [`Self::period`]'s.
+    /// much earlier (what follows `send`, the prediction and the record's fields, is 15–35 k
+    /// cycles of an ATmega128 period; docs/firmware.md §10, round 17). The output is the same
+    /// as [`Self::period`]'s.
     #[inline(never)]
     pub fn period_sending(
         &mut self,
