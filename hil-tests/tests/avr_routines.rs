@@ -1,6 +1,6 @@
 //! The ATmega128 image's own f32 multiply, add and subtract (boards/atmega128/src/fmul.s,
-//! fadd.s) against avr-libc's, bit for bit, and its memcpy and memset (mem.s) against byte
-//! loops, on the emulated chip: `tools/simavr/routines_check.c` is built with avr-gcc beside the
+//! fadd.s) and compares (fcmp.s) against avr-libc's, bit for bit, and its memcpy and memset
+//! (mem.s) against byte loops, on the emulated chip: `tools/simavr/routines_check.c` is built with avr-gcc beside the
 //! board's assembly (renamed `fast_*`, so that avr-libc's routines are the reference) and run
 //! under `simavr -m atmega128`.
 //!
@@ -11,7 +11,8 @@ use brail_hil_tests::{required_tools, workspace_root as root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Pairs per class and routine: 8 classes × 3 routines, ≈ 30 s of emulated time.
+/// Pairs per class and routine: 8 classes × 3 routines and 8 of the compares (each pair through
+/// all eight entries), ≈ 40 s of emulated time.
 const PAIRS_PER_CLASS: u32 = 20_000;
 
 fn run(cmd: &mut Command) -> String {
@@ -75,6 +76,13 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
     std::fs::create_dir_all(&dir).expect("the check's directory");
     let mul = board_object(&dir, "fmul.s", &["mulsf3"]);
     let add = board_object(&dir, "fadd.s", &["addsf3", "subsf3"]);
+    let cmp = board_object(
+        &dir,
+        "fcmp.s",
+        &[
+            "cmpsf2", "lesf2", "ltsf2", "eqsf2", "nesf2", "gesf2", "gtsf2", "unordsf2",
+        ],
+    );
     let mem = board_object(&dir, "mem.s", &["memcpy", "memset"]);
     let imul = board_object(&dir, "imul.s", &["mulsi3"]);
     let elf = dir.join("routines_check.elf");
@@ -84,6 +92,7 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
         .arg(root().join("tools/simavr/routines_check.c"))
         .arg(&mul)
         .arg(&add)
+        .arg(&cmp)
         .arg(&mem)
         .arg(&imul)
         .arg("-o")
@@ -104,8 +113,9 @@ fn the_boards_assembly_routines_give_avr_libcs_results_bit_for_bit() {
     let found = classes(&report);
     assert_eq!(
         found.len(),
-        30,
-        "8 classes × mul, add, sub; memcpy, memset; 4 of the integer multiply:\n{report}"
+        38,
+        "8 classes × mul, add, sub; 8 of the compares; memcpy, memset; 4 of the integer \
+         multiply:\n{report}"
     );
     for (name, tested, mismatches) in &found {
         // The memory routines: counts 0 ... 260 at three alignments.

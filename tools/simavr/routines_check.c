@@ -1,6 +1,6 @@
 /* The ATmega128 board's assembly routines under simavr: the f32 multiply, add and subtract
- * (boards/atmega128/src/fmul.s, fadd.s) against avr-libc's, bit for bit, and memcpy and
- * memset (mem.s) against byte loops. Built for the AVR with avr-gcc, the board's routines
+ * (boards/atmega128/src/fmul.s, fadd.s) and the f32 compares (fcmp.s) against avr-libc's, bit
+ * for bit, and memcpy and memset (mem.s) against byte loops. Built for the AVR with avr-gcc, the board's routines
  * renamed (objcopy --redefine-sym __mulsf3=fast_mulsf3, ...) so that avr-libc's own are the
  * reference: hil-tests/tests/avr_routines.rs builds it, runs `simavr -m atmega128` and reads
  * the report.
@@ -33,6 +33,17 @@ extern uint32_t fast_mulsi3(uint32_t, uint32_t);
 extern uint32_t __mulsf3(uint32_t, uint32_t);
 extern uint32_t __addsf3(uint32_t, uint32_t);
 extern uint32_t __subsf3(uint32_t, uint32_t);
+
+/* The compares return their result in r24 (__unordsf2 in r25:r24, which is compared whole). */
+typedef int8_t (*compare_fn)(uint32_t, uint32_t);
+extern int8_t fast_cmpsf2(uint32_t, uint32_t), __cmpsf2(uint32_t, uint32_t);
+extern int8_t fast_lesf2(uint32_t, uint32_t), __lesf2(uint32_t, uint32_t);
+extern int8_t fast_ltsf2(uint32_t, uint32_t), __ltsf2(uint32_t, uint32_t);
+extern int8_t fast_eqsf2(uint32_t, uint32_t), __eqsf2(uint32_t, uint32_t);
+extern int8_t fast_nesf2(uint32_t, uint32_t), __nesf2(uint32_t, uint32_t);
+extern int8_t fast_gesf2(uint32_t, uint32_t), __gesf2(uint32_t, uint32_t);
+extern int8_t fast_gtsf2(uint32_t, uint32_t), __gtsf2(uint32_t, uint32_t);
+extern int16_t fast_unordsf2(uint32_t, uint32_t), __unordsf2(uint32_t, uint32_t);
 
 static uint32_t state = 0x2545F491UL;
 
@@ -195,6 +206,90 @@ static void check(const char *name, enum op op, binary_fn fast, binary_fn refere
     report_class(name, count, mismatches);
 }
 
+/* Bit patterns where a compare decides: zeros, the smallest and largest normals, subnormals,
+ * the infinities and NaNs next to them, and ones. */
+static const uint32_t special[] = {
+    0x00000000UL, 0x80000000UL, 0x00000001UL, 0x807FFFFFUL, 0x00800000UL, 0x80800000UL,
+    0x7F7FFFFFUL, 0xFF7FFFFFUL, 0x7F800000UL, 0xFF800000UL, 0x7F800001UL, 0xFF800001UL,
+    0x7FC00000UL, 0xFFFFFFFFUL, 0x7FFFFFFFUL, 0x7F807FFFUL, 0x3F800000UL, 0xBF800000UL,
+};
+
+static uint32_t special_or_random(void) {
+    uint32_t r = xorshift32();
+    return (r & 3) ? special[r % (sizeof special / sizeof special[0])] : xorshift32();
+}
+
+/* One compare class's pair. */
+static void compare_pair(uint8_t cls, uint32_t *a, uint32_t *b) {
+    uint32_t r = xorshift32();
+    switch (cls) {
+    case 0: /* any bit patterns */
+        *a = r;
+        *b = xorshift32();
+        break;
+    case 1: /* normal numbers, any exponents */
+        *a = with_exponent(r, spread(1, 254));
+        *b = with_exponent(xorshift32(), spread(1, 254));
+        break;
+    case 2: /* equal patterns (NaN among them) */
+        *a = *b = (r & 1) ? r : special_or_random();
+        break;
+    case 3: /* neighbours: a few ulps apart, across zero and into the infinities too */
+        *a = (r & 1) ? r : special_or_random();
+        *b = *a + (int8_t)(xorshift32() & 0x0F) - 8;
+        break;
+    case 4: /* the same magnitude, the other sign */
+        *a = (r & 1) ? r : special_or_random();
+        *b = *a ^ 0x80000000UL;
+        break;
+    case 5: /* zeros and subnormals */
+        *a = (r & 1) ? (r & 0x80000000UL) : (r & 0x807FFFFFUL);
+        r = xorshift32();
+        *b = (r & 1) ? (r & 0x80000000UL) : (r & 0x807FFFFFUL);
+        break;
+    case 6: /* the exponents 254 and 255: the NaN test's edge */
+        *a = with_exponent(r & ((r & 2) ? 0x80000003UL : 0xFFFFFFFFUL), 254 + (r >> 8 & 1));
+        r = xorshift32();
+        *b = (r & 4) ? with_exponent(r & 0x807F0001UL, 254 + (r >> 8 & 1)) : special_or_random();
+        break;
+    default: /* the special patterns against each other and against random ones */
+        *a = special_or_random();
+        *b = special_or_random();
+        break;
+    }
+}
+
+static void check_compares(void) {
+    static const char *const names[] = {"cmp-bits", "cmp-normal", "cmp-equal", "cmp-close",
+                                        "cmp-signs", "cmp-zeros", "cmp-edges", "cmp-special"};
+    static const compare_fn fast[] = {fast_cmpsf2, fast_lesf2, fast_ltsf2, fast_eqsf2,
+                                      fast_nesf2, fast_gesf2, fast_gtsf2};
+    static const compare_fn reference[] = {__cmpsf2, __lesf2, __ltsf2, __eqsf2,
+                                           __nesf2, __gesf2, __gtsf2};
+    for (uint8_t cls = 0; cls < 8; cls++) {
+        uint32_t mismatches = 0;
+        for (uint32_t i = 0; i < COUNT; i++) {
+            uint32_t a, b;
+            compare_pair(cls, &a, &b);
+            if (xorshift32() & 1) {
+                uint32_t t = a;
+                a = b;
+                b = t;
+            }
+            /* Each entry's result; the mismatch line gives the entry's index in the high
+             * byte of "got" and "want" (7 for __unordsf2). */
+            for (uint8_t k = 0; k < 8; k++) {
+                int16_t got = k < 7 ? fast[k](a, b) : fast_unordsf2(a, b);
+                int16_t want = k < 7 ? reference[k](a, b) : __unordsf2(a, b);
+                if (got != want && mismatches++ < 8)
+                    report_mismatch(a, b, (uint32_t)k << 24 | (uint16_t)got,
+                                    (uint32_t)k << 24 | (uint16_t)want);
+            }
+        }
+        report_class(names[cls], COUNT, mismatches);
+    }
+}
+
 static uint8_t src[300], dst[300];
 
 /* The board's memcpy and memset against byte loops: every count 0 ... 260 at three alignments
@@ -287,6 +382,7 @@ int main(void) {
         strcpy(name + 4, classes[cls]);
         check(name, ADD, fast_subsf3, __subsf3, cls, COUNT);
     }
+    check_compares();
     check_mem();
     check_imul();
     puts0("done\n");

@@ -7,6 +7,9 @@
 //!   in one routine on the common case; subnormals, infinities, NaN and results out of the
 //!   normal range go to avr-libc's `__mulsf3x`, `__addsf3x` and `__fp_round` with the
 //!   operands as given.
+//! * `__cmpsf2`, `__lesf2`, `__ltsf2`, `__eqsf2`, `__nesf2`, `__gesf2`, `__gtsf2`,
+//!   `__unordsf2` (`fcmp.s`): avr-libc's results, without its general unpacking
+//!   (docs/firmware.md §10, round 17).
 //! * `memcpy`, `memset` (`mem.s`): unrolled by eight, for the compiler's struct copies.
 //! * `__mulsi3` (`imul.s`): the 32-bit integer multiply with its MULs in line instead of
 //!   libgcc's two nested calls, for the fixed-point sine/cosine's 16 × 16 products.
@@ -15,6 +18,7 @@
 
 core::arch::global_asm!(include_str!("fmul.s"));
 core::arch::global_asm!(include_str!("fadd.s"));
+core::arch::global_asm!(include_str!("fcmp.s"));
 core::arch::global_asm!(include_str!("mem.s"));
 core::arch::global_asm!(include_str!("imul.s"));
 core::arch::global_asm!(include_str!("progmem.s"));
