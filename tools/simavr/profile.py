@@ -85,6 +85,13 @@ def inline_chains(elf, pcs, syms):
         if func == "??" or loc.startswith("??"):
             func = nm_name(syms, cur)
         chains[cur].append((short(func), re.sub(r"^.*?/firmware/src/", "firmware/", loc)))
+    # The outermost frame is the function that holds the PC. Where the line table names
+    # another (seen in LTO images: a run of `Firmware::law` under app.rs's line numbers), the
+    # symbol table's name is taken for it.
+    for pc, chain in chains.items():
+        holder = nm_name(syms, pc)
+        if chain and not holder.startswith("?") and chain[-1][0] != short(holder):
+            chain[-1] = (short(holder), "??")
     return chains
 
 
