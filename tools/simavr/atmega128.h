@@ -36,6 +36,37 @@ static inline avr_t *load_atmega128(const char *path, elf_firmware_t *fw) {
     return avr;
 }
 
+/* A pin's pulses: the cycles from each rise to the fall after it, kept in a growing array.
+ * The firmware's timing pin (PB5: the compute part) and prediction pin (PB6: the work after
+ * the SYNC_WRITE) each have one (boards/atmega128/src/board.rs). */
+struct pulses {
+    avr_cycle_count_t rise, *samples;
+    size_t count, capacity;
+    int high;
+};
+
+/* One notification of the pin at `now`: 1 when it rose, else 0. Exits when out of memory. */
+static inline int pulse_edge(struct pulses *p, uint32_t value, avr_cycle_count_t now) {
+    if (value && !p->high) {
+        p->rise = now;
+        p->high = 1;
+        return 1;
+    }
+    if (!value && p->high) {
+        p->high = 0;
+        if (p->count == p->capacity) {
+            p->capacity = p->capacity ? 2 * p->capacity : 1024;
+            p->samples = realloc(p->samples, p->capacity * sizeof *p->samples);
+            if (!p->samples) {
+                fprintf(stderr, "out of memory\n");
+                exit(1);
+            }
+        }
+        p->samples[p->count++] = now - p->rise;
+    }
+    return 0;
+}
+
 static inline uint16_t opcode(avr_t *avr, uint32_t pc) { return avr->flash[pc] | avr->flash[pc + 1] << 8; }
 static inline int writes_sph(uint16_t op) { return (op & 0xFE0F) == 0xBE0E; }
 static inline int writes_spl(uint16_t op) { return (op & 0xFE0F) == 0xBE0D; }

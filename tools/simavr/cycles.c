@@ -18,43 +18,23 @@
 #include "avr_uart.h"
 #include "atmega128.h"
 
-static avr_cycle_count_t rise;
-static int high;
+/* The timing pin's pulses (the compute parts) and the prediction pin's. */
+static struct pulses compute, prediction;
 /* SP at the timing pin's first rise: the depth from which the image calls `Firmware::period`. */
 static uint16_t entry_sp;
-static unsigned long count, wanted;
-static avr_cycle_count_t *samples;
-/* The prediction pin's pulses, one per period after its compute part. */
-static avr_cycle_count_t prediction_rise, *predictions;
-static int prediction_high;
-static unsigned long prediction_count;
+static unsigned long wanted;
 
 static void on_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     avr_t *avr = param;
     (void)irq;
-    if (value && !high) {
-        rise = avr->cycle;
-        high = 1;
-        if (!entry_sp)
-            entry_sp = stack_pointer(avr);
-    } else if (!value && high) {
-        high = 0;
-        if (count < wanted)
-            samples[count++] = avr->cycle - rise;
-    }
+    if (pulse_edge(&compute, value, avr->cycle) && !entry_sp)
+        entry_sp = stack_pointer(avr);
 }
 
 static void on_prediction_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     avr_t *avr = param;
     (void)irq;
-    if (value && !prediction_high) {
-        prediction_rise = avr->cycle;
-        prediction_high = 1;
-    } else if (!value && prediction_high) {
-        prediction_high = 0;
-        if (prediction_count < wanted)
-            predictions[prediction_count++] = avr->cycle - prediction_rise;
-    }
+    pulse_edge(&prediction, value, avr->cycle);
 }
 
 static void on_telemetry(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -73,8 +53,6 @@ int main(int argc, char **argv) {
         return 2;
     }
     wanted = argc > 2 ? strtoul(argv[2], NULL, 10) : 100;
-    samples = calloc(wanted ? wanted : 1, sizeof *samples);
-    predictions = calloc(wanted ? wanted : 1, sizeof *predictions);
     elf_firmware_t fw;
     avr_t *avr = load_atmega128(argv[1], &fw);
     const char *telemetry_path = getenv("TELEMETRY");
@@ -98,25 +76,28 @@ int main(int argc, char **argv) {
     st.min_sp = 0xFFFF;
     unsigned long restarts = 0;
     uint16_t period_min_sp = 0xFFFF;
-    while ((count < wanted || prediction_count < count) && avr->cycle < limit) {
+    /* Until WANTED periods have ended, their predictions too. */
+    while ((compute.count < wanted || prediction.count < compute.count) && avr->cycle < limit) {
         int state = stack_step(avr, &st);
         uint16_t sp = stack_pointer(avr);
-        if ((high || prediction_high) && !st.sp_split && sp < period_min_sp)
+        if ((compute.high || prediction.high) && !st.sp_split && sp < period_min_sp)
             period_min_sp = sp;
         if (state == cpu_Done || state == cpu_Crashed) {
-            fprintf(stderr, "firmware stopped (state %d) after %lu periods\n", state, count);
+            fprintf(stderr, "firmware stopped (state %d) after %zu periods\n", state, compute.count);
             break;
         }
         if (avr->pc == 0 && avr->cycle > 16) {
             restarts++;
-            fprintf(stderr, "restart at period %lu (cycle %llu)\n", count,
+            fprintf(stderr, "restart at period %zu (cycle %llu)\n", compute.count,
                     (unsigned long long)avr->cycle);
         }
     }
-    for (unsigned long i = 0; i < count; i++) {
+    size_t count = compute.count < wanted ? compute.count : wanted;
+    avr_cycle_count_t *samples = compute.samples;
+    for (size_t i = 0; i < count; i++) {
         printf("cycles %llu\n", (unsigned long long)samples[i]);
-        if (i < prediction_count)
-            printf("prediction %llu\n", (unsigned long long)predictions[i]);
+        if (i < prediction.count)
+            printf("prediction %llu\n", (unsigned long long)prediction.samples[i]);
     }
     if (!count)
         return 1;
@@ -133,7 +114,7 @@ int main(int argc, char **argv) {
     printf("period stack peak %u bytes (SP 0x%x), margin %ld\n", avr->ramend - period_min_sp,
            period_min_sp, (long)period_min_sp - static_end);
     printf("period entry %u bytes below RAMEND\n", avr->ramend - entry_sp);
-    printf("periods %lu min %llu median %llu max %llu\n", count, (unsigned long long)samples[0],
+    printf("periods %zu min %llu median %llu max %llu\n", count, (unsigned long long)samples[0],
            (unsigned long long)samples[count / 2], (unsigned long long)samples[count - 1]);
     return 0;
 }

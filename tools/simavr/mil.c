@@ -259,55 +259,48 @@ static void on_telemetry(struct avr_irq_t *irq, uint32_t value, void *param) {
         fputc((int)(value & 0xFF), telemetry);
 }
 
-static avr_cycle_count_t rise, *samples;
-static size_t count, capacity;
-static int high;
-/* The prediction pin's pulses, and the periods begun (timing-pin rises). */
-static avr_cycle_count_t prediction_rise, *predictions;
-static size_t prediction_count, prediction_capacity, begun;
-static int prediction_high;
-/* SP at the timing pin's first rise: the depth from which the image calls `Firmware::period`. */
+/* The timing pin's pulses (the compute parts) and the prediction pin's, and the periods
+ * begun (timing-pin rises). */
+static struct pulses compute, prediction;
+static size_t begun;
+/* SP at the timing pin's first rise: the depth from which the image calls
+ * `Firmware::period_sending`. */
 static uint16_t entry_sp;
 static void on_timing_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq, (void)param;
-    if (value && !high) {
-        rise = avr->cycle;
-        high = 1;
+    if (pulse_edge(&compute, value, avr->cycle)) {
         begun++;
         if (!entry_sp)
             entry_sp = stack_pointer(avr);
-    } else if (!value && high) {
-        high = 0;
-        if (count == capacity) {
-            capacity = capacity ? 2 * capacity : 1024;
-            samples = realloc(samples, capacity * sizeof *samples);
-            if (!samples)
-                die("out of memory");
-        }
-        samples[count++] = avr->cycle - rise;
     }
 }
 
 static void on_prediction_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq, (void)param;
-    if (value && !prediction_high) {
-        prediction_rise = avr->cycle;
-        prediction_high = 1;
-    } else if (!value && prediction_high) {
-        prediction_high = 0;
-        if (prediction_count == prediction_capacity) {
-            prediction_capacity = prediction_capacity ? 2 * prediction_capacity : 1024;
-            predictions = realloc(predictions, prediction_capacity * sizeof *predictions);
-            if (!predictions)
-                die("out of memory");
-        }
-        predictions[prediction_count++] = avr->cycle - prediction_rise;
-    }
+    pulse_edge(&prediction, value, avr->cycle);
 }
 
-static int cmp(const void *a, const void *b) {
-    avr_cycle_count_t x = *(const avr_cycle_count_t *)a, y = *(const avr_cycle_count_t *)b;
-    return (x > y) - (x < y);
+
+/* One count a line to `path` (none without a path). */
+static void write_pulses(const char *path, const struct pulses *p) {
+    if (!path)
+        return;
+    FILE *f = fopen(path, "w");
+    if (!f)
+        die("opening a cycles file");
+    for (size_t k = 0; k < p->count; k++)
+        fprintf(f, "%llu\n", (unsigned long long)p->samples[k]);
+    fclose(f);
+}
+
+/* "NAME cycles: periods N min A median B max C" (sorts the samples). */
+static void print_pulses(const char *name, struct pulses *p) {
+    if (!p->count)
+        return;
+    qsort(p->samples, p->count, sizeof *p->samples, cmp_u64); /* avr_cycle_count_t is a uint64_t */
+    printf("%s cycles: periods %zu min %llu median %llu max %llu\n", name, p->count,
+           (unsigned long long)p->samples[0], (unsigned long long)p->samples[p->count / 2],
+           (unsigned long long)p->samples[p->count - 1]);
 }
 
 /* --- serve as a child: its stdin and stdout are ours ------------------------------------ */
@@ -419,7 +412,7 @@ int main(int argc, char **argv) {
         /* Period `begun - 1` is under way (before the first, none: wraps past LAST). With
          * MIL_PROFILE_BUS, its time before the next timing-pin rise but outside both pins. */
         size_t period = begun - 1;
-        int computing = high || prediction_high;
+        int computing = compute.high || prediction.high;
         int profiled = profile_path && computing != profile_bus && period >= profile_first &&
                        period <= profile_last && (!profile_gap || in_gap);
         uint32_t pc = avr->pc;
@@ -460,35 +453,10 @@ int main(int argc, char **argv) {
         fclose(telemetry);
     fprintf(stderr, "mil: %.3f s emulated (%llu cycles)\n", (double)avr->cycle / F_CPU,
             (unsigned long long)avr->cycle);
-    if (cycles_path) {
-        FILE *f = fopen(cycles_path, "w");
-        if (!f)
-            die("opening the cycles file");
-        for (size_t k = 0; k < count; k++)
-            fprintf(f, "%llu\n", (unsigned long long)samples[k]);
-        fclose(f);
-    }
-    if (predictions_path) {
-        FILE *f = fopen(predictions_path, "w");
-        if (!f)
-            die("opening the predictions file");
-        for (size_t k = 0; k < prediction_count; k++)
-            fprintf(f, "%llu\n", (unsigned long long)predictions[k]);
-        fclose(f);
-    }
-    if (count) {
-        qsort(samples, count, sizeof *samples, cmp);
-        printf("compute cycles: periods %zu min %llu median %llu max %llu\n", count,
-               (unsigned long long)samples[0], (unsigned long long)samples[count / 2],
-               (unsigned long long)samples[count - 1]);
-    }
-    if (prediction_count) {
-        qsort(predictions, prediction_count, sizeof *predictions, cmp);
-        printf("prediction cycles: periods %zu min %llu median %llu max %llu\n",
-               prediction_count, (unsigned long long)predictions[0],
-               (unsigned long long)predictions[prediction_count / 2],
-               (unsigned long long)predictions[prediction_count - 1]);
-    }
+    write_pulses(cycles_path, &compute);
+    write_pulses(predictions_path, &prediction);
+    print_pulses("compute", &compute);
+    print_pulses("prediction", &prediction);
     if (!done) {
         fprintf(stderr, "mil: the jump did not end (%s)\n",
                 state == cpu_Crashed ? "firmware crashed"
