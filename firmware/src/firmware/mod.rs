@@ -573,7 +573,7 @@ impl Firmware {
         }
     }
 
-    /// Steps 4 to 7: the supervisor, law (20) and the torque limit, the wheel commands (to
+    /// Steps 4 to 8: the supervisor, law (20) and the torque limit, the wheel commands (to
     /// `send`), the prediction of the motion they give and the telemetry record.
     #[inline(never)]
     fn act(
@@ -716,8 +716,8 @@ impl Firmware {
         };
         send(&actuator);
 
-        // The motion the commands give, for the next period (from the servos' torque at this
-        // period's start: before the lag's update).
+        // 7. The motion the commands give, for the next period (from the servos' torque at
+        // this period's start: before the lag's update).
         let predicted = if torque_on {
             self.predict(&motion, &law)
         } else {
@@ -729,7 +729,7 @@ impl Firmware {
         };
         self.update_actuator_estimate(&commanded, dt);
 
-        // 7. Telemetry.
+        // 8. Telemetry.
         let mut low_volts = f32::INFINITY;
         for s in self.sensing.supply() {
             if s.volts < low_volts {
