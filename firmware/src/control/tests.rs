@@ -281,7 +281,7 @@ fn jump_sized_state(k: u32) -> ([f64; 4], [f64; 4], [f64; 3]) {
 #[test]
 fn the_toe_reaction_equals_the_direct_one() {
     let model = Model::<f32>::new(&Params::table_i());
-    let weight = model.mass * model.params.gravity;
+    let weight = model.weight();
     let mut worst = 0.0f32;
     let mut cases = 0;
     // Both heel modes and both sides of the heel switch.
@@ -315,7 +315,7 @@ fn the_toe_reaction_equals_the_direct_one() {
 fn the_contact_limit_takes_the_largest_alpha_that_meets_the_limits() {
     let model = Model::<f32>::new(&Params::table_i());
     let limits = ContactLimits::default();
-    let weight = model.mass * model.params.gravity;
+    let weight = model.weight();
     let margins = |f: [f32; 2]| {
         let (f_min, mu) = (limits.min_normal_fraction * weight, limits.friction);
         [f[1] - f_min, mu * f[1] - f[0], mu * f[1] + f[0]]

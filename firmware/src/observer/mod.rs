@@ -426,7 +426,7 @@ impl Observer {
         let mf = if t.rows.has(Rows::Flight) {
             &t.mf
         } else {
-            made = terms_of(model, &self.shape_configuration(theta_b), Rows::Flight).mf;
+            made = self.made_terms(model, theta_b, Rows::Flight).mf;
             &made
         };
         let mut l = mf[0] * theta1_dot;
@@ -701,11 +701,7 @@ impl Observer {
     fn stage_of(&self, model: &Model<f32>, (tb, wb): (Shape, Shape), rows: Rows) -> Stage {
         match self.sample {
             Sample::Terms(tb0, t) if tb0 == tb && t.rows.has(rows) => (t, wb, tb),
-            _ => (
-                terms_of(model, &self.shape_configuration(&tb), rows),
-                wb,
-                tb,
-            ),
+            _ => (self.made_terms(model, &tb, rows), wb, tb),
         }
     }
 
@@ -1165,7 +1161,7 @@ impl Observer {
         let (t0, wb0, _) = self.stage(model, path, 0.0, Rows::Flight);
         let (tb_m, wb_m) = path.at(0.5);
         let (tb_e, wb_e) = path.at(1.0);
-        let t_e = terms_of(model, &self.shape_configuration(&tb_e), Rows::Flight);
+        let t_e = self.made_terms(model, &tb_e, Rows::Flight);
         let f0 = row_rate(&t0.mf, l, &wb0);
         let fm = row_rate(&shape_terms(model, &tb_m, Rows::Flight).mf, l, &wb_m);
         let f1 = row_rate(&t_e.mf, l, &wb_e);
@@ -1185,8 +1181,16 @@ impl Observer {
     fn terms_at(&self, model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
         match &self.sample {
             Sample::Terms(tb, t) if tb == theta_b && t.rows.has(rows) => *t,
-            _ => terms_of(model, &self.shape_configuration(theta_b), rows),
+            _ => self.made_terms(model, theta_b, rows),
         }
+    }
+
+    /// [`shape_terms`] at θ_b, from the end sample's configuration when θ_b is it. In line at
+    /// each caller, as the expressions it replaced (a frame of its own would deepen the stance
+    /// path's stack).
+    #[inline(always)]
+    fn made_terms(&self, model: &Model<f32>, theta_b: &Shape, rows: Rows) -> ShapeTerms {
+        terms_of(model, &self.shape_configuration(theta_b), rows)
     }
 
     /// A flight period: up to the contact, then the rest after it. What passes between the two

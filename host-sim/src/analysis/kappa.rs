@@ -26,7 +26,7 @@ impl Kappa {
         let m11 = m[0][0];
         Kappa {
             k1: 1.0 / m11,
-            k2: model.mass * model.params.gravity * x.hypot(y),
+            k2: model.weight() * x.hypot(y),
             k3: x.atan2(y),
             k4: [m[0][1] / m11, m[0][2] / m11, m[0][3] / m11],
         }
@@ -44,7 +44,7 @@ impl Kappa {
 
     /// x_CM(θ1, θ_b) by (29): (κ2 / m g) sin(κ3 − θ1), m.
     pub fn x_cm(&self, model: &Model<f64>, theta1: f64) -> f64 {
-        self.k2 / (model.mass * model.params.gravity) * (self.k3 - theta1).sin()
+        self.k2 / model.weight() * (self.k3 - theta1).sin()
     }
 }
 
