@@ -525,6 +525,13 @@ struct QemuRun {
     stack_peak: u32,
 }
 
+/// An event's little-endian u32 (boards/stm32f103/src/qemu.rs, `event`).
+fn event_u32(events: &mut impl std::io::Read, what: &str) -> u32 {
+    let mut n = [0u8; 4];
+    events.read_exact(&mut n).expect(what);
+    u32::from_le_bytes(n)
+}
+
 /// The bridge between QEMU and `brail serve --pty --lockstep`: QEMU's USART1 is serve's pty,
 /// USART2 the telemetry; each burst event on USART3 (bytes sent, emulated µs at the
 /// direction line's drop) becomes a `burst` line, and serve's answer releases the firmware
@@ -593,21 +600,9 @@ fn qemu_run(elf: &Path, out: &Path) -> QemuRun {
     let mut kind = [0u8; 1];
     while events.read_exact(&mut kind).is_ok() {
         match kind[0] {
-            0xC0 => {
-                let mut n = [0u8; 4];
-                events.read_exact(&mut n).expect("a compute event");
-                instructions.push(u32::from_le_bytes(n));
-            }
-            0xC1 => {
-                let mut n = [0u8; 4];
-                events.read_exact(&mut n).expect("a prediction event");
-                prediction.push(u32::from_le_bytes(n));
-            }
-            0x5C => {
-                let mut n = [0u8; 4];
-                events.read_exact(&mut n).expect("a stack event");
-                stack_peak = stack_peak.max(u32::from_le_bytes(n));
-            }
+            0xC0 => instructions.push(event_u32(&mut events, "a compute event")),
+            0xC1 => prediction.push(event_u32(&mut events, "a prediction event")),
+            0x5C => stack_peak = stack_peak.max(event_u32(&mut events, "a stack event")),
             0xDE => {
                 let mut e = [0u8; 5];
                 events.read_exact(&mut e).expect("a burst event");
