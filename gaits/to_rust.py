@@ -1,19 +1,31 @@
 #!/usr/bin/env python3
 """Writes firmware/src/gait/default_gait.rs from gaits/default.toml: the board images have no
 file system, so the default gait is compiled in. The host test
-`the_compiled_in_default_gait_is_the_file` checks the two agree exactly.
-usage: python3 gaits/to_rust.py   (from the repository root; Python 3.11+ for tomllib)"""
+`the_compiled_in_default_gait_is_the_file` checks the two agree exactly (the values); `--check`
+checks that the committed file is this script's output (the text), as `./scripts/test` does.
+
+usage: python3 gaits/to_rust.py [--check]   (from the repository root; Python 3.11+ for
+tomllib; rustfmt formats the output as `cargo fmt` would)"""
+import subprocess
+import sys
 import tomllib
 
-g = tomllib.load(open('gaits/default.toml', 'rb'))
-f = lambda v: repr(float(v))
-vec = lambda xs: '[' + ', '.join(f(x) for x in xs) + ']'
-rows = lambda ph: '\n'.join(f'                    {vec(g[ph][k])},' for k in ('theta2', 'theta3', 'theta4'))
-t = g['touchdown']
-assert g['initial_posture'] == t['posture'], "from_table holds the initial posture at touchdown"
-scalars = [g['takeoff']['kp'], g['takeoff']['kd'], g['flight']['kp'], g['flight']['kd'],
-           t['k_p'], t['k_d'], t['epsilon'], g['takeoff_end'], g['touchdown_start']]
-src = f'''//! The product's default jump, `gaits/default.toml` (designed by `brail gait`, docs/gait.md
+GAIT = 'gaits/default.toml'
+OUT = 'firmware/src/gait/default_gait.rs'
+
+
+def source(g):
+    f = lambda v: repr(float(v))
+    vec = lambda xs: '[' + ', '.join(f(x) for x in xs) + ']'
+    rows = lambda ph: '\n'.join(f'    {vec(g[ph][k])},' for k in ('theta2', 'theta3', 'theta4'))
+    t = g['touchdown']
+    assert g['initial_posture'] == t['posture'], "from_table holds the initial posture at touchdown"
+    d = g['design']
+    # The design inputs as the doc comment writes them (a minus sign, no trailing zeros).
+    num = lambda v: f'{v:g}'.replace('-', '−')
+    scalars = [g['takeoff']['kp'], g['takeoff']['kd'], g['flight']['kp'], g['flight']['kd'],
+               t['k_p'], t['k_d'], t['epsilon'], g['takeoff_end'], g['touchdown_start']]
+    return f'''//! The product's default jump, `gaits/default.toml` (designed by `brail gait`, docs/gait.md
 //! §4), compiled in for the board images, which have no file system. Written by
 //! `gaits/to_rust.py`; the host test `the_compiled_in_default_gait_is_the_file`
 //! (host-sim/src/gait_file/tests.rs) checks it equals the file exactly.
@@ -35,8 +47,8 @@ const SCALARS: [f64; 9] = {vec(scalars)};
 const POSTURE: [f64; 3] = {vec(g['initial_posture'])};
 
 impl<S: Scalar> Gait<S> {{
-    /// `gaits/default.toml`: C_x = −0.1 m/s, C_y = 0.5 m/s over 0.07 s, η = 0.025 m, ζ = 0,
-    /// t_f = 0.16 s, Section VI-A gains.
+    /// `gaits/default.toml`: C_x = {num(d['cx'])} m/s, C_y = {num(d['cy'])} m/s over {num(d['takeoff_time'])} s, η = {num(d['height'])} m, ζ = {num(d['length'])},
+    /// t_f = {num(d['flight_time'])} s, Section VI-A gains.
     pub fn product_default() -> Self {{
         let c = |rows: [[f64; 5]; 3]| rows.map(|r| r.map(S::from_f64));
         Self::from_table(
@@ -47,16 +59,55 @@ impl<S: Scalar> Gait<S> {{
     }}
 }}
 
+/// A gait's inputs in `f32`: the takeoff and flight coefficients, the scalars (gains,
+/// ε, the schedule) and the posture, as [`Gait::from_table`] takes them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaitTable {{
+    pub rows: [[[f32; 5]; 3]; 2],
+    pub scalars: [f32; 9],
+    pub posture: [f32; 3],
+}}
+
+/// [`Gait::product_default`] as a table converted at compile time (no run-time f64 on the
+/// chips).
+pub const PRODUCT_DEFAULT_F32: GaitTable = GaitTable {{
+    rows: [rows_f32(&TAKEOFF), rows_f32(&FLIGHT)],
+    scalars: scalars_f32(&SCALARS),
+    posture: [POSTURE[0] as f32, POSTURE[1] as f32, POSTURE[2] as f32],
+}};
+
 impl Gait<f32> {{
-    /// [`Gait::product_default`] in `f32` from tables converted at compile time (no run-time
-    /// f64 on the chips; equal bit for bit, host-sim's gait-file tests).
+    /// The gait of a table.
+    pub fn from_f32_table(t: &GaitTable) -> Self {{
+        Self::from_table(t.rows, t.scalars, t.posture)
+    }}
+
+    /// [`Gait::product_default`] in `f32` (equal bit for bit, host-sim's gait-file tests).
     pub fn product_default_f32() -> Self {{
-        const T: [[f32; 5]; 3] = rows_f32(&TAKEOFF);
-        const F: [[f32; 5]; 3] = rows_f32(&FLIGHT);
-        const K: [f32; 9] = scalars_f32(&SCALARS);
-        const P: [f32; 3] = [POSTURE[0] as f32, POSTURE[1] as f32, POSTURE[2] as f32];
-        Self::from_table([T, F], K, P)
+        Self::from_f32_table(&PRODUCT_DEFAULT_F32)
     }}
 }}
 '''
-open('firmware/src/gait/default_gait.rs', 'w').write(src)
+
+
+def formatted(src):
+    done = subprocess.run(['rustfmt', '--edition', '2021', '--emit', 'stdout'], input=src,
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f'to_rust.py: rustfmt failed:\n{done.stderr}')
+    return done.stdout
+
+
+def main():
+    src = formatted(source(tomllib.load(open(GAIT, 'rb'))))
+    if sys.argv[1:] == ['--check']:
+        if open(OUT).read() != src:
+            sys.exit(f'to_rust.py: {OUT} is not what {GAIT} gives; run python3 gaits/to_rust.py')
+        print(f'{OUT} is {GAIT}\'s')
+    elif sys.argv[1:]:
+        sys.exit(__doc__)
+    else:
+        open(OUT, 'w').write(src)
+
+
+main()

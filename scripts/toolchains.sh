@@ -8,6 +8,13 @@ step() { printf '\n==> %s\n' "$*"; }
 
 ensure_host_tools() {
   command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup" >&2; exit 1; }
+  # gaits/to_rust.py formats the compiled-in gait with rustfmt and reads TOML with tomllib.
+  if ! command -v rustfmt >/dev/null; then
+    step "installing rustup component rustfmt"
+    rustup component add rustfmt
+  fi
+  python3 -c 'import tomllib' 2>/dev/null \
+    || { echo "python3 3.11 or newer (tomllib) not found: install it (Debian: python3)" >&2; exit 1; }
 }
 
 ensure_thumb_target() {
