@@ -1251,9 +1251,11 @@ impl Observer {
         s_a: f32,
         s_b: f32,
     ) -> ObserverEvent {
-        let (theta1_b, p_b) = heel_rk4(model, path, s_a, s_b, self.theta1, self.momentum);
+        let start = heel_start(model, path, s_a, self.theta1, self.momentum);
+        let (theta1_b, p_b) =
+            heel_rk4_from(model, path, (s_a, s_b), self.theta1, self.momentum, start);
         if theta1_b >= 0.0 {
-            let event = self.toe_strike_on_heel(model, path, s_a, s_b, theta1_b);
+            let event = self.toe_strike_on_heel(model, path, (s_a, s_b), theta1_b, start);
             if let ObserverEvent::ToeTouchdown { at, .. } = event {
                 // The rest in stance, after the strike's frame is gone (the two nested were
                 // the ATmega128's deepest stack path).
@@ -1280,16 +1282,18 @@ impl Observer {
 
     /// The toe strikes inside a heel-contact interval [s_a, s_b] whose end has θ1 = `theta1_b`
     /// ≥ 0: located where θ1 crosses 0 (linearly between the ends) and the impact applied
-    /// there; the caller integrates the rest in stance. Out of line: its temporaries stay out
-    /// of [`Self::heel_interval`]'s frame, on the deepest stack path (its RK4).
+    /// there; the caller integrates the rest in stance. `start` is the interval's derivative
+    /// at s_a, which the RK4 to the strike starts from as well (the same point and state).
+    /// Out of line: its temporaries stay out of [`Self::heel_interval`]'s frame, on the
+    /// deepest stack path (its RK4).
     #[inline(never)]
     fn toe_strike_on_heel(
         &mut self,
         model: &Model<f32>,
         path: &ShapePath,
-        s_a: f32,
-        s_b: f32,
+        (s_a, s_b): (f32, f32),
         theta1_b: f32,
+        start: (f32, f32),
     ) -> ObserverEvent {
         let (theta1_a, p_a) = (self.theta1, self.momentum);
         let frac = if theta1_b - theta1_a > 0.0 {
@@ -1298,7 +1302,7 @@ impl Observer {
             1.0
         };
         let s_t = s_a + frac * (s_b - s_a);
-        let (theta1_t, p_t) = heel_rk4(model, path, s_a, s_t, theta1_a, p_a);
+        let (theta1_t, p_t) = heel_rk4_from(model, path, (s_a, s_t), theta1_a, p_a, start);
         let (tb, wb) = path.at(s_t);
         let (theta1_dot, lv, _) = heel_terms(model, theta1_t, &tb, &wb, p_t);
         let v = [self.cm_velocity[0], -lv];
@@ -1315,27 +1319,37 @@ impl Observer {
     }
 }
 
-/// The heel-contact dynamics ([`heel_derivative`]) over [s_a, s_b] of `path`, one RK4 step
-/// from (θ1, p1). Out of line: its stages stay out of the callers' frames.
+/// The heel-contact derivative ([`heel_derivative`]) at s_a of `path` from (θ1, p1): the first
+/// stage of [`heel_rk4_from`], which a toe strike's RK4 to the strike shares with its
+/// interval's (≈ 23 k cycles on the ATmega128: the Hermite point and a heel geometry).
 #[inline(never)]
-fn heel_rk4(
+fn heel_start(model: &Model<f32>, path: &ShapePath, s_a: f32, theta1: f32, p1: f32) -> (f32, f32) {
+    let (tb, wb) = path.at(s_a);
+    heel_derivative(model, theta1, &tb, &wb, p1, model.mass, model.weight())
+}
+
+/// The heel-contact dynamics over [s_a, s_b] of `path`, one RK4 step from (θ1, p1) whose
+/// start derivative is `start` ([`heel_start`]). Out of line: its stages stay out of the
+/// callers' frames.
+#[inline(never)]
+fn heel_rk4_from(
     model: &Model<f32>,
     path: &ShapePath,
-    s_a: f32,
-    s_b: f32,
+    (s_a, s_b): (f32, f32),
     theta1: f32,
     p1: f32,
+    start: (f32, f32),
 ) -> (f32, f32) {
     let mg = model.weight();
     let m = model.mass;
-    // The path at the three stage points, the midpoint's once for stages 2 and 3 (a Hermite
-    // point is ≈ 6 k cycles on the ATmega128).
-    let points = [path.at(s_a), path.at(0.5 * (s_a + s_b)), path.at(s_b)];
+    // The path at the two later stage points, the midpoint's once for stages 2 and 3 (a
+    // Hermite point is ≈ 6 k cycles on the ATmega128).
+    let (mid, end) = (path.at(0.5 * (s_a + s_b)), path.at(s_b));
     let f = |stage: usize, th1: f32, p: f32| -> (f32, f32) {
-        let (tb, wb) = &points[stage];
+        let (tb, wb) = if stage < 2 { &mid } else { &end };
         heel_derivative(model, th1, tb, wb, p, m, mg)
     };
-    rk4_staged(f, (s_b - s_a) * path.h, theta1, p1)
+    rk4_staged_from(start, f, (s_b - s_a) * path.h, theta1, p1)
 }
 
 /// θ1 of the foot resting on the ankle spring: τ1 = m g x_CM = −K4 θ1, i.e. −m g x_CM0/K4
@@ -1536,14 +1550,9 @@ fn stance_rk4_from(
     rk4_staged_from(k1, f, h, theta1, sigma)
 }
 
-/// One classical RK4 step of (θ1, p) over dt, the derivative given per stage point (0 start,
-/// 1 midpoint, used by stages 2 and 3, 2 end), so that what depends only on the point is
-/// evaluated once.
-fn rk4_staged<F: Fn(usize, f32, f32) -> (f32, f32)>(f: F, dt: f32, x: f32, p: f32) -> (f32, f32) {
-    rk4_staged_from(f(0, x, p), f, dt, x, p)
-}
-
-/// [`rk4_staged`] with the start's derivative `(k1x, k1p)` given.
+/// One classical RK4 step of (θ1, p) over dt from the start's derivative `(k1x, k1p)`, the
+/// later stages' given per stage point (1 midpoint, used by stages 2 and 3; 2 end), so that
+/// what depends only on the point is evaluated once.
 fn rk4_staged_from<F: Fn(usize, f32, f32) -> (f32, f32)>(
     (k1x, k1p): (f32, f32),
     f: F,
