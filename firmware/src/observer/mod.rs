@@ -194,6 +194,39 @@ enum Sample {
     /// A held heel's M_s at this step's end sample: the law takes it
     /// ([`Observer::held_mass`]) with the end's configuration.
     Held(HeldMass),
+    /// On the heel: what the heel geometry gives at the end sample's state, which the step's
+    /// end rate and the next interval's first RK4 stage take as well (the same inputs).
+    Heel(HeelEnd),
+}
+
+/// The heel contact at one state (θ1, p1, θ_b, θ̇_b) ([`heel_end`]): θ̇1, the ankle's
+/// lever·θ̇ ([`heel_terms`]'s) and ṗ1 ([`heel_derivative`]'s), from one heel geometry
+/// (≈ 21 k cycles on the ATmega128), kept with the state they are of.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+struct HeelEnd {
+    theta1: f32,
+    p1: f32,
+    theta_b: Shape,
+    omega_b: Shape,
+    theta1_dot: f32,
+    lever_rate: f32,
+    p1_dot: f32,
+}
+
+impl HeelEnd {
+    /// Whether this is the heel contact at (θ1, p1, θ_b, θ̇_b), bit for bit. Out of line: three
+    /// callers, the compares are a few hundred bytes of AVR code each.
+    #[inline(never)]
+    fn is_at(&self, theta1: f32, p1: f32, theta_b: &Shape, omega_b: &Shape) -> bool {
+        // The bits (not `==`, which takes −0 for +0 and is a float call each on the AVR).
+        let same =
+            |a: &Shape, b: &Shape| (0..JOINT_COUNT).all(|j| a[j].to_bits() == b[j].to_bits());
+        self.theta1.to_bits() == theta1.to_bits()
+            && self.p1.to_bits() == p1.to_bits()
+            && same(&self.theta_b, theta_b)
+            && same(&self.omega_b, omega_b)
+    }
 }
 
 /// [`Configuration::of_shape`] at θ_b, packed (the observer is in the ATmega128's static
@@ -532,9 +565,12 @@ impl Observer {
                 let t = self.terms_at(model, theta_b, Rows::Flight);
                 row_rate(&t.mf, self.momentum, omega_b)
             }
-            ContactMode::HeelContact => {
-                heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).0
-            }
+            ContactMode::HeelContact => match &self.sample {
+                Sample::Heel(e) if e.is_at(self.theta1, self.momentum, theta_b, omega_b) => {
+                    e.theta1_dot
+                }
+                _ => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).0,
+            },
         }
     }
 
@@ -589,7 +625,12 @@ impl Observer {
         match self.mode {
             ContactMode::Flight => self.cm_velocity,
             ContactMode::HeelContact => {
-                let (_, lv, _) = heel_terms(model, self.theta1, theta_b, omega_b, self.momentum);
+                let lv = match &self.sample {
+                    Sample::Heel(e) if e.is_at(self.theta1, self.momentum, theta_b, omega_b) => {
+                        e.lever_rate
+                    }
+                    _ => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).1,
+                };
                 [self.cm_velocity[0], -lv]
             }
             _ => {
@@ -732,7 +773,10 @@ impl Observer {
         // (`flight_span`).
         if let Some((tb, t)) = &known {
             self.sample = Sample::Terms(*tb, *t);
-        } else if !matches!(self.sample, Sample::Held(_)) && self.mode != ContactMode::Flight {
+        } else if !matches!(self.sample, Sample::Held(_) | Sample::Heel(_))
+            && self.mode != ContactMode::Flight
+        {
+            // (A held heel's or the heel contact's is kept: its key decides.)
             self.sample = Sample::None;
         }
         let rate = match (self.mode, &known, &self.sample) {
@@ -1251,7 +1295,7 @@ impl Observer {
         s_a: f32,
         s_b: f32,
     ) -> ObserverEvent {
-        let start = heel_start(model, path, s_a, self.theta1, self.momentum);
+        let start = self.heel_start_at(model, path, s_a);
         let (theta1_b, p_b) =
             heel_rk4_from(model, path, (s_a, s_b), self.theta1, self.momentum, start);
         if theta1_b >= 0.0 {
@@ -1267,10 +1311,27 @@ impl Observer {
         self.momentum = p_b;
         self.cm[0] += self.cm_velocity[0] * (s_b - s_a) * path.h;
         let (tb, wb) = path.at(s_b);
-        let (_, lv, _) = heel_terms(model, theta1_b, &tb, &wb, p_b);
-        self.cm_velocity[1] = -lv;
+        let end = heel_end(model, theta1_b, p_b, &tb, &wb);
+        self.cm_velocity[1] = -end.lever_rate;
         self.cm[1] = heel_cm_height(model, theta1_b, &tb);
+        self.sample = Sample::Heel(end);
         ObserverEvent::None
+    }
+
+    /// [`heel_start`] at s_a, from the end sample's [`HeelEnd`] when the interval starts
+    /// there: the previous heel interval's end, the same state.
+    fn heel_start_at(&self, model: &Model<f32>, path: &ShapePath, s_a: f32) -> (f32, f32) {
+        let (theta1, p1) = (self.theta1, self.momentum);
+        match &self.sample {
+            Sample::Heel(e) if s_a == 0.0 => {
+                let (tb, wb) = path.at(s_a);
+                if e.is_at(theta1, p1, &tb, &wb) {
+                    return (e.theta1_dot, e.p1_dot);
+                }
+                heel_start(model, path, s_a, theta1, p1)
+            }
+            _ => heel_start(model, path, s_a, theta1, p1),
+        }
     }
 
     /// Stance over [s_a, s_b] from the contact mode just entered. Out of line: the interval's
@@ -1445,6 +1506,27 @@ fn heel_terms(
     (theta1_dot, lv, lever[0])
 }
 
+/// [`HeelEnd`] at (θ1, p1, θ_b, θ̇_b): θ̇1 and lever·θ̇ as [`heel_terms`] gives them, ṗ1 as
+/// [`heel_derivative`] does (each in its own order of sums: the same bits), from one geometry.
+#[inline(never)]
+fn heel_end(model: &Model<f32>, theta1: f32, p1: f32, theta_b: &Shape, omega_b: &Shape) -> HeelEnd {
+    let g = heel_geometry(model, theta1, theta_b);
+    let theta1_dot = g.rate(model.mass, p1, omega_b);
+    let mut lever_rate = g.lever[0] * theta1_dot;
+    for j in 0..JOINT_COUNT {
+        lever_rate += g.lever[j + 1] * omega_b[j];
+    }
+    HeelEnd {
+        theta1,
+        p1,
+        theta_b: *theta_b,
+        omega_b: *omega_b,
+        theta1_dot,
+        lever_rate,
+        p1_dot: heel_p1_dot(&g, model.mass, model.weight(), theta1_dot, omega_b),
+    }
+}
+
 /// What the heel contact's dynamics take from a configuration: row 1 of M_f, the lever
 /// ∂y_ankle/∂θ (CM held) and its derivative in θ1.
 struct HeelGeometry {
@@ -1493,13 +1575,18 @@ fn heel_derivative(
 ) -> (f32, f32) {
     let g = heel_geometry(model, theta1, theta_b);
     let theta1_dot = g.rate(m, p1, omega_b);
+    (theta1_dot, heel_p1_dot(&g, m, mg, theta1_dot, omega_b))
+}
+
+/// ṗ1 of [`heel_derivative`] from the geometry and θ̇1.
+fn heel_p1_dot(g: &HeelGeometry, m: f32, mg: f32, theta1_dot: f32, omega_b: &Shape) -> f32 {
     let w = [theta1_dot, omega_b[0], omega_b[1], omega_b[2]];
     let (mut lv, mut dlv) = (0.0, 0.0);
     for c in 0..4 {
         lv += g.lever[c] * w[c];
         dlv += g.dlever[c] * w[c];
     }
-    (theta1_dot, m * lv * dlv + mg * g.lever[0])
+    m * lv * dlv + mg * g.lever[0]
 }
 
 /// A flight period's shape before its contact: the start sample extrapolated with the
