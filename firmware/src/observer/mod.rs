@@ -1322,16 +1322,15 @@ impl Observer {
     /// there: the previous heel interval's end, the same state.
     fn heel_start_at(&self, model: &Model<f32>, path: &ShapePath, s_a: f32) -> (f32, f32) {
         let (theta1, p1) = (self.theta1, self.momentum);
-        match &self.sample {
+        let kept = match &self.sample {
             Sample::Heel(e) if s_a == 0.0 => {
                 let (tb, wb) = path.at(s_a);
-                if e.is_at(theta1, p1, &tb, &wb) {
-                    return (e.theta1_dot, e.p1_dot);
-                }
-                heel_start(model, path, s_a, theta1, p1)
+                e.is_at(theta1, p1, &tb, &wb)
+                    .then_some((e.theta1_dot, e.p1_dot))
             }
-            _ => heel_start(model, path, s_a, theta1, p1),
-        }
+            _ => None,
+        };
+        kept.unwrap_or_else(|| heel_start(model, path, s_a, theta1, p1))
     }
 
     /// Stance over [s_a, s_b] from the contact mode just entered. Out of line: the interval's
@@ -1498,12 +1497,7 @@ fn heel_terms(
 ) -> (f32, f32, f32) {
     let g = heel_geometry(model, theta1, theta_b);
     let theta1_dot = g.rate(model.mass, p1, omega_b);
-    let lever = &g.lever;
-    let mut lv = lever[0] * theta1_dot;
-    for j in 0..JOINT_COUNT {
-        lv += lever[j + 1] * omega_b[j];
-    }
-    (theta1_dot, lv, lever[0])
+    (theta1_dot, g.lever_rate(theta1_dot, omega_b), g.lever[0])
 }
 
 /// [`HeelEnd`] at (θ1, p1, θ_b, θ̇_b): θ̇1 and lever·θ̇ as [`heel_terms`] gives them, ṗ1 as
@@ -1512,17 +1506,13 @@ fn heel_terms(
 fn heel_end(model: &Model<f32>, theta1: f32, p1: f32, theta_b: &Shape, omega_b: &Shape) -> HeelEnd {
     let g = heel_geometry(model, theta1, theta_b);
     let theta1_dot = g.rate(model.mass, p1, omega_b);
-    let mut lever_rate = g.lever[0] * theta1_dot;
-    for j in 0..JOINT_COUNT {
-        lever_rate += g.lever[j + 1] * omega_b[j];
-    }
     HeelEnd {
         theta1,
         p1,
         theta_b: *theta_b,
         omega_b: *omega_b,
         theta1_dot,
-        lever_rate,
+        lever_rate: g.lever_rate(theta1_dot, omega_b),
         p1_dot: heel_p1_dot(&g, model.mass, model.weight(), theta1_dot, omega_b),
     }
 }
@@ -1536,6 +1526,16 @@ struct HeelGeometry {
 }
 
 impl HeelGeometry {
+    /// lever·θ̇, the ankle's vertical velocity with the CM held, as [`heel_terms`] sums it.
+    fn lever_rate(&self, theta1_dot: f32, omega_b: &Shape) -> f32 {
+        let lever = &self.lever;
+        let mut lv = lever[0] * theta1_dot;
+        for j in 0..JOINT_COUNT {
+            lv += lever[j + 1] * omega_b[j];
+        }
+        lv
+    }
+
     /// θ̇1 = (p1 − M_h,1b θ̇_b)/M_h,11 with M_h's row 1 = M_f's + m lever_1 lever.
     fn rate(&self, m: f32, p1: f32, omega_b: &Shape) -> f32 {
         let (mf, lever) = (&self.mf, &self.lever);
