@@ -1,12 +1,14 @@
 //! The product's default jump, `gaits/default.toml` (designed by `brail gait`, docs/gait.md
 //! §4), compiled in for the board images, which have no file system. Written by
 //! `gaits/to_rust.py`; the host test `the_compiled_in_default_gait_is_the_file`
-//! (host-sim/src/gait_file/tests.rs) checks it equals the file exactly.
+//! (host-sim/src/gait_file/tests.rs) checks it equals the file exactly. Built with
+//! `BRAIL_GAIT_RS` (firmware/build.rs), the tables of another gait file take its place.
 
 use super::{rows_f32, scalars_f32, Gait};
 use crate::model::Scalar;
 
 /// Takeoff: a_{j,n} for j = 2, 3, 4 (rows), n = 0..4.
+#[cfg(not(brail_gait))]
 const TAKEOFF: [[f64; 5]; 3] = [
     [
         2.4910447067974313,
@@ -31,6 +33,7 @@ const TAKEOFF: [[f64; 5]; 3] = [
     ],
 ];
 /// Flight.
+#[cfg(not(brail_gait))]
 const FLIGHT: [[f64; 5]; 3] = [
     [
         2.056943627509777,
@@ -55,9 +58,15 @@ const FLIGHT: [[f64; 5]; 3] = [
     ],
 ];
 /// K_p, K_d of takeoff and flight; K_P, K_D, ε of the touchdown; takeoff_end, touchdown_start.
+#[cfg(not(brail_gait))]
 const SCALARS: [f64; 9] = [60.0, 80.0, 400.0, 300.0, 9.0, 6.0, 0.1, 0.07, 0.23];
 /// The initial posture, also the touchdown posture θ_bl^d.
+#[cfg(not(brail_gait))]
 const POSTURE: [f64; 3] = [2.4913, -1.6148, 1.2515];
+
+// Another gait file's tables (`gaits/to_rust.py --gait FILE --out PATH`, BRAIL_GAIT_RS=PATH).
+#[cfg(brail_gait)]
+include!(env!("BRAIL_GAIT_RS"));
 
 impl<S: Scalar> Gait<S> {
     /// `gaits/default.toml`: C_x = −0.1 m/s, C_y = 0.5 m/s over 0.07 s, η = 0.025 m, ζ = 0,
