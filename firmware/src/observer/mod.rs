@@ -215,8 +215,8 @@ struct HeelEnd {
 }
 
 impl HeelEnd {
-    /// Whether this is the heel contact at (θ1, p1, θ_b, θ̇_b), bit for bit. Out of line: three
-    /// callers, the compares are a few hundred bytes of AVR code each.
+    /// Whether this is the heel contact at (θ1, p1, θ_b, θ̇_b), bit for bit. Out of line: its
+    /// compares are a few hundred bytes of AVR code.
     #[inline(never)]
     fn is_at(&self, theta1: f32, p1: f32, theta_b: &Shape, omega_b: &Shape) -> bool {
         // The bits (not `==`, which takes −0 for +0 and is a float call each on the AVR).
@@ -565,11 +565,9 @@ impl Observer {
                 let t = self.terms_at(model, theta_b, Rows::Flight);
                 row_rate(&t.mf, self.momentum, omega_b)
             }
-            ContactMode::HeelContact => match &self.sample {
-                Sample::Heel(e) if e.is_at(self.theta1, self.momentum, theta_b, omega_b) => {
-                    e.theta1_dot
-                }
-                _ => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).0,
+            ContactMode::HeelContact => match self.kept_heel(theta_b, omega_b) {
+                Some(e) => e.theta1_dot,
+                None => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).0,
             },
         }
     }
@@ -625,11 +623,9 @@ impl Observer {
         match self.mode {
             ContactMode::Flight => self.cm_velocity,
             ContactMode::HeelContact => {
-                let lv = match &self.sample {
-                    Sample::Heel(e) if e.is_at(self.theta1, self.momentum, theta_b, omega_b) => {
-                        e.lever_rate
-                    }
-                    _ => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).1,
+                let lv = match self.kept_heel(theta_b, omega_b) {
+                    Some(e) => e.lever_rate,
+                    None => heel_terms(model, self.theta1, theta_b, omega_b, self.momentum).1,
                 };
                 [self.cm_velocity[0], -lv]
             }
@@ -1321,16 +1317,21 @@ impl Observer {
     /// [`heel_start`] at s_a, from the end sample's [`HeelEnd`] when the interval starts
     /// there: the previous heel interval's end, the same state.
     fn heel_start_at(&self, model: &Model<f32>, path: &ShapePath, s_a: f32) -> (f32, f32) {
-        let (theta1, p1) = (self.theta1, self.momentum);
-        let kept = match &self.sample {
-            Sample::Heel(e) if s_a == 0.0 => {
+        let kept = (s_a == 0.0)
+            .then(|| {
                 let (tb, wb) = path.at(s_a);
-                e.is_at(theta1, p1, &tb, &wb)
-                    .then_some((e.theta1_dot, e.p1_dot))
-            }
+                self.kept_heel(&tb, &wb).map(|e| (e.theta1_dot, e.p1_dot))
+            })
+            .flatten();
+        kept.unwrap_or_else(|| heel_start(model, path, s_a, self.theta1, self.momentum))
+    }
+
+    /// The kept [`HeelEnd`] when it is of the present state (θ1, p) at (θ_b, θ̇_b).
+    fn kept_heel(&self, theta_b: &Shape, omega_b: &Shape) -> Option<&HeelEnd> {
+        match &self.sample {
+            Sample::Heel(e) if e.is_at(self.theta1, self.momentum, theta_b, omega_b) => Some(e),
             _ => None,
-        };
-        kept.unwrap_or_else(|| heel_start(model, path, s_a, theta1, p1))
+        }
     }
 
     /// Stance over [s_a, s_b] from the contact mode just entered. Out of line: the interval's
