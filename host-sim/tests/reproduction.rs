@@ -22,10 +22,7 @@ fn table_iii_takeoff_row_needs_the_heel_up_within_10_ms_of_the_start() {
         let m = model.stance_mass_matrix(&cfg);
         let coupling: f64 = (0..3).map(|j| m[0][j + 1] * r.theta_dot[j]).sum();
         let x_cm = model.center_of_mass(&cfg)[0];
-        [
-            (y[1] - coupling) / m[0][0],
-            -model.mass * model.params.gravity * x_cm,
-        ]
+        [(y[1] - coupling) / m[0][0], -model.weight() * x_cm]
     };
     // State (θ1, σ, t), integrated with a negative step.
     let (mut y, h) = ([TH15[0], sigma15, 0.15], -1e-5);

@@ -38,7 +38,7 @@ fn kappa_at_the_posture_is_k1_k2_k3_and_theta1_rate_inverts_sigma() {
     assert!((back.theta_dot[0] - st.theta_dot[0]).abs() < 1e-12);
     // −m g x_CM = κ2 sin(θ1 − κ3), (29).
     let kb = Kappa::at_shape(&s.model, [2.0276, -0.9337, 0.5272]);
-    let lhs = -s.model.mass * s.model.params.gravity * st.x_cm(&s.model);
+    let lhs = -s.model.weight() * st.x_cm(&s.model);
     assert!((lhs - kb.gravity_moment(0.1063)).abs() < 1e-12);
 }
 

@@ -289,7 +289,7 @@ fn a_toe_strike_on_a_heel_already_down_is_flat_and_does_not_kick() {
             );
             heel_max = heel_max.max(report.grf.ankle[1]);
         }
-        let weight = model.mass * p.gravity;
+        let weight = model.weight();
         assert!(
             heel_max < heel_before + weight,
             "{form:?}: heel force {heel_max:.1} N after the toe strike, {heel_before:.1} N before"
